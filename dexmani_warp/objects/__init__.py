@@ -1,0 +1,1 @@
+"""dexmani_warp.objects"""

@@ -1,0 +1,1 @@
+"""Newton task environments (installed as ``dexmani_warp.tasks``)."""
