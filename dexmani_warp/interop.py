@@ -19,7 +19,8 @@ def init_warp(quiet: bool = True) -> None:
     """Initialise Warp once (idempotent)."""
     global _initialised
     if not _initialised:
-        wp.config.quiet = quiet
+        if quiet:  # Warp 1.19 has no config.quiet; its greeting and module-load lines are INFO logs
+            wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
         wp.init()
         _initialised = True
 
@@ -71,3 +72,31 @@ def same_device(named: dict[str, torch.Tensor]) -> torch.device:
         if t.device != dev:
             raise ValueError(f"{n}: is on {t.device} but {items[0][0]} is on {dev} (mixed devices)")
     return dev
+
+
+def warp_stream(device: torch.device):
+    """Warp stream aliasing torch's current CUDA stream on ``device`` (``None`` on CPU).
+
+    Launching on it keeps Warp kernels ordered with surrounding torch work without any host sync.
+    """
+    init_warp()
+    return wp.stream_from_torch(device) if device.type == "cuda" else None
+
+
+def as_bool_mask(x, name: str, *, device=None) -> torch.Tensor:
+    """Return ``x`` as a contiguous torch bool tensor (bool or integer 0/1 input); raise naming ``name``."""
+    x = as_tensor(x, name, device=device)
+    if x.dtype != torch.bool:
+        if x.is_floating_point() or x.is_complex():
+            raise TypeError(f"{name}: expected a bool (or integer 0/1) mask, got dtype {x.dtype}")
+        x = x != 0
+    return x.contiguous()
+
+
+def check_positive(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """Return ``value`` as a float; raise naming ``name`` unless it is finite and > 0 (>= 0 if allowed)."""
+    v = float(value)
+    if not np.isfinite(v) or v < 0.0 or (v == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name}: must be finite and {bound}, got {value}")
+    return v

@@ -1,0 +1,110 @@
+"""rsl_rl's OnPolicyRunner with the two things this project needs on top.
+
+- **Atomic checkpoints**: ``save`` writes ``path.tmp`` then ``os.replace``, so an interrupted run never leaves a
+  half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
+- **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/``LOCAL_RANK``
+  from ``torchrun``; parameters broadcast, gradients all-reduced, logs and checkpoints on rank 0) hard-codes
+  NCCL and ``cuda:LOCAL_RANK``. Here the backend follows the device — NCCL on CUDA, gloo on CPU — so the very
+  same code path is tested on a CPU machine with two processes.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+from dataclasses import dataclass
+
+import torch
+import torch.distributed as dist
+from rsl_rl.runners import OnPolicyRunner
+
+
+@dataclass(frozen=True)
+class DistInfo:
+    """Process-group facts read from the ``torchrun`` environment (world_size 1 when launched plainly)."""
+
+    rank: int = 0
+    local_rank: int = 0
+    world_size: int = 1
+
+    @property
+    def is_distributed(self) -> bool:
+        return self.world_size > 1
+
+    @property
+    def is_main(self) -> bool:
+        return self.rank == 0
+
+    @staticmethod
+    def from_env() -> DistInfo:
+        return DistInfo(
+            rank=int(os.getenv("RANK", "0")),
+            local_rank=int(os.getenv("LOCAL_RANK", "0")),
+            world_size=int(os.getenv("WORLD_SIZE", "1")),
+        )
+
+    def device(self, requested: str | None = None) -> str:
+        """The device this process trains on: ``cuda:LOCAL_RANK`` when CUDA is there, else CPU."""
+        if requested in (None, "auto"):
+            requested = "cuda" if torch.cuda.is_available() else "cpu"
+        if requested.startswith("cuda") and self.is_distributed:
+            return f"cuda:{self.local_rank}"
+        return requested
+
+
+class DexOnPolicyRunner(OnPolicyRunner):
+    """OnPolicyRunner with atomic ``save`` and a device-matched process-group backend."""
+
+    def _configure_multi_gpu(self) -> None:
+        info = DistInfo.from_env()
+        self.gpu_world_size = info.world_size
+        self.is_distributed = info.is_distributed
+        self.gpu_local_rank = info.local_rank
+        self.gpu_global_rank = info.rank
+        if not info.is_distributed:
+            self.cfg["multi_gpu"] = None
+            return
+        if info.local_rank >= info.world_size or info.rank >= info.world_size:
+            raise ValueError(f"rank {info.rank} / local rank {info.local_rank} >= world size {info.world_size}")
+        self.cfg["multi_gpu"] = {
+            "global_rank": info.rank,
+            "local_rank": info.local_rank,
+            "world_size": info.world_size,
+        }
+        on_cuda = str(self.device).startswith("cuda")
+        if on_cuda and self.device != f"cuda:{info.local_rank}":
+            raise ValueError(f"device '{self.device}' does not match local rank {info.local_rank} (want cuda:N)")
+        if not dist.is_initialized():
+            dist.init_process_group(
+                backend="nccl" if on_cuda else "gloo", rank=info.rank, world_size=info.world_size
+            )
+        if on_cuda:
+            torch.cuda.set_device(info.local_rank)
+
+    def save(self, path: str, infos: dict | None = None) -> None:
+        """Write the checkpoint atomically (``path.tmp`` then rename); rank 0 only."""
+        if self.gpu_global_rank != 0:
+            return
+        saved = self.alg.save()
+        saved["iter"] = self.current_learning_iteration
+        saved["infos"] = infos
+        path = str(path)
+        pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
+        tmp = path + ".tmp"
+        torch.save(saved, tmp)
+        os.replace(tmp, path)
+        self.logger.save_model(path, self.current_learning_iteration)
+
+
+_CKPT = re.compile(r"model_(\d+)\.pt$")
+
+
+def latest_checkpoint(run_dir: str | os.PathLike) -> pathlib.Path | None:
+    """Newest complete ``model_<iter>.pt`` in ``run_dir`` (``.tmp`` leftovers are ignored), or None."""
+    best, best_it = None, -1
+    for p in pathlib.Path(run_dir).glob("model_*.pt"):
+        m = _CKPT.search(p.name)
+        if m and int(m.group(1)) > best_it:
+            best, best_it = p, int(m.group(1))
+    return best
