@@ -1,0 +1,230 @@
+"""Pretraining loop: AdamW + warmup-cosine schedule, bf16 autocast on CUDA, TensorBoard, tqdm, atomic
+checkpoints with resume (also mid-epoch), a wall-clock budget, evaluation and a frozen export per save.
+
+Output folder: ``ckpt.pt`` (resumable training state), ``frozen.pt`` (``export.export_frozen``),
+``metrics.json`` (last evaluation), ``tb/`` (TensorBoard).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from torch.utils.tensorboard import SummaryWriter
+from tqdm import tqdm
+
+from .config import PriorConfig
+from .evaluation import evaluate_prior
+from .export import atomic_torch_save, export_frozen
+from .model import PriorModel, select_targets
+
+RESUMABLE_CHANGES = ("epochs",)  # config fields a resumed run may change
+
+
+@dataclass
+class RunSettings:
+    """How to run (not what to learn): folder, device, budget, logging."""
+
+    out_dir: Path
+    device: str = "cpu"
+    resume: bool = False
+    max_minutes: float | None = None  # stop cleanly (checkpoint + export) after this much wall time
+    log_every: int = 10  # steps between TensorBoard scalars
+    norm_batches: int = 8  # batches used to fit the m normalisation
+    eval_batches: int | None = 8  # per evaluation (None = whole validation set)
+    progress: bool = True
+
+
+def atomic_write_json(obj, path: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(obj, f, indent=2)
+    os.replace(tmp, path)
+
+
+def warmup_cosine(step: int, total: int, warmup: int) -> float:
+    """LR multiplier: linear warmup to 1 over ``warmup`` steps, then cosine to 0 at ``total``."""
+    if step < warmup:
+        return (step + 1) / warmup
+    return 0.5 * (1.0 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
+
+
+@torch.no_grad()
+def fit_normalization(model: PriorModel, data, batch_size: int, device: str, n_batches: int) -> None:
+    """Set the context encoder's m mean/std from up to ``n_batches`` training batches."""
+    if model.context is None:
+        return
+    ms = []
+    for i, batch in enumerate(data.batches(batch_size, device, shuffle=True, generator=torch.Generator())):
+        if i >= n_batches:
+            break
+        ms.append(select_targets(model.cfg, batch).m.float())
+    m = torch.cat(ms)
+    model.context.set_normalization(m.mean(0), m.std(0) if m.shape[0] > 1 else torch.ones_like(m[0]))
+
+
+class Trainer:
+    """Train ``PriorModel(cfg)`` on ``train_data``, evaluate on ``val_data`` (held-out objects) each epoch."""
+
+    def __init__(self, cfg: PriorConfig, train_data, val_data, run: RunSettings):
+        self.run, self.train_data, self.val_data = run, train_data, val_data
+        self.out = Path(run.out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.ckpt_path = self.out / "ckpt.pt"
+        self.device = torch.device(run.device)
+        self.amp = cfg.amp and self.device.type == "cuda"
+        n = len(train_data)
+        if n == 0:
+            raise ValueError("train_data: no training windows")
+        self.batch_size = min(cfg.batch_size, n)
+        self.steps_per_epoch = max(1, n // self.batch_size)
+        self.epoch = self.step = self.batch_in_epoch = 0
+        self.metrics: dict[str, float] = {}
+        start = self._load_checkpoint(cfg) if run.resume and self.ckpt_path.exists() else None
+        if start is None and self.ckpt_path.exists() and not run.resume:
+            raise FileExistsError(
+                f"{self.ckpt_path}: a run exists here; pass --resume or choose another --out"
+            )
+        self.cfg = cfg if start is None else start
+        torch.manual_seed(self.cfg.seed)
+        self.model = PriorModel(self.cfg).to(self.device)
+        self.opt = torch.optim.AdamW(
+            self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay, betas=(0.9, 0.95)
+        )
+        self.total_steps = self.cfg.epochs * self.steps_per_epoch
+        warm = int(self.cfg.warmup_epochs * self.steps_per_epoch)
+        self.sched = torch.optim.lr_scheduler.LambdaLR(
+            self.opt, lambda s: warmup_cosine(s, self.total_steps, max(1, warm))
+        )
+        if start is None:
+            fit_normalization(self.model, train_data, self.batch_size, run.device, run.norm_batches)
+        else:
+            self._restore_state()
+
+    # ------------------------------------------------------------------ checkpoints
+    def _load_checkpoint(self, cfg: PriorConfig) -> PriorConfig:
+        self._ckpt = torch.load(self.ckpt_path, map_location="cpu", weights_only=False)
+        saved = PriorConfig.from_dict(self._ckpt["config"])
+        diff = {k for k, v in cfg.to_dict().items() if saved.to_dict()[k] != v} - set(RESUMABLE_CHANGES)
+        if diff:
+            fields = ", ".join(
+                f"{k}: saved {saved.to_dict()[k]!r} vs given {cfg.to_dict()[k]!r}" for k in sorted(diff)
+            )
+            raise ValueError(f"{self.ckpt_path}: cannot resume with a different config ({fields})")
+        return saved.replace(epochs=cfg.epochs)
+
+    def _restore_state(self) -> None:
+        ck = self._ckpt
+        self.model.load_state_dict(ck["model"])
+        self.opt.load_state_dict(ck["optimizer"])
+        self.sched.load_state_dict(ck["scheduler"])
+        self.epoch, self.step, self.batch_in_epoch = ck["epoch"], ck["step"], ck["batch_in_epoch"]
+        self.metrics = ck.get("metrics", {})
+        torch.set_rng_state(ck["rng_cpu"])
+        if self.device.type == "cuda" and ck.get("rng_cuda") is not None:
+            torch.cuda.set_rng_state(ck["rng_cuda"], self.device)
+        del self._ckpt
+
+    def save(self) -> None:
+        """Atomic checkpoint + frozen export + metrics.json."""
+        atomic_torch_save(
+            {
+                "config": self.cfg.to_dict(),
+                "model": self.model.state_dict(),
+                "optimizer": self.opt.state_dict(),
+                "scheduler": self.sched.state_dict(),
+                "epoch": self.epoch,
+                "step": self.step,
+                "batch_in_epoch": self.batch_in_epoch,
+                "metrics": self.metrics,
+                "rng_cpu": torch.get_rng_state(),
+                "rng_cuda": torch.cuda.get_rng_state(self.device) if self.device.type == "cuda" else None,
+            },
+            self.ckpt_path,
+        )
+        export_frozen(
+            self.model,
+            self.out / "frozen.pt",
+            meta={"epoch": self.epoch, "step": self.step, "metrics": self.metrics},
+        )
+        atomic_write_json({"epoch": self.epoch, "step": self.step, **self.metrics}, self.out / "metrics.json")
+
+    # ------------------------------------------------------------------ loop
+    def evaluate(self) -> dict[str, float]:
+        if self.val_data is None:
+            return {}
+        with torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.amp):
+            return evaluate_prior(
+                self.model,
+                self.val_data,
+                batch_size=self.batch_size,
+                device=self.run.device,
+                max_batches=self.run.eval_batches,
+            )
+
+    def fit(self) -> str:
+        """Train until ``cfg.epochs`` or the time budget; returns ``"done"`` or ``"budget"``."""
+        t0 = time.monotonic()
+        budget = None if self.run.max_minutes is None else self.run.max_minutes * 60.0
+        writer = SummaryWriter(str(self.out / "tb"))
+        bar = tqdm(
+            total=self.total_steps,
+            initial=self.step,
+            disable=not self.run.progress,
+            desc=self.cfg.variant,
+            dynamic_ncols=True,
+        )
+        status = "done"
+        try:
+            while self.epoch < self.cfg.epochs:
+                self.model.train()
+                gen = torch.Generator().manual_seed(
+                    self.cfg.seed * 100003 + self.epoch * 7919 + self.batch_in_epoch
+                )
+                batches = self.train_data.batches(
+                    self.batch_size, self.run.device, shuffle=True, generator=gen
+                )
+                for batch in batches:
+                    if self.batch_in_epoch >= self.steps_per_epoch:
+                        break
+                    if batch["rgb"].shape[0] < self.batch_size:
+                        continue  # drop a ragged last batch (keeps steps_per_epoch exact)
+                    with torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.amp):
+                        loss, terms = self.model.losses(batch)
+                    self.opt.zero_grad(set_to_none=True)
+                    loss.backward()
+                    gnorm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.grad_clip)
+                    self.opt.step()
+                    self.sched.step()
+                    self.step += 1
+                    self.batch_in_epoch += 1
+                    bar.update(1)
+                    if self.step % self.run.log_every == 0 or self.step == 1:
+                        for k, v in terms.items():
+                            writer.add_scalar(f"train/{k}", float(v), self.step)
+                        writer.add_scalar("train/lr", self.sched.get_last_lr()[0], self.step)
+                        writer.add_scalar("train/grad_norm", float(gnorm), self.step)
+                        bar.set_postfix(loss=f"{float(terms['total']):.3f}", ep=self.epoch)
+                    if budget is not None and time.monotonic() - t0 > budget:
+                        status = "budget"
+                        break
+                if status == "budget":
+                    break
+                self.epoch += 1
+                self.batch_in_epoch = 0
+                self.metrics = self.evaluate()
+                for k, v in self.metrics.items():
+                    writer.add_scalar(f"val/{k}", v, self.step)
+                self.save()
+            if status == "budget":
+                self.save()
+        finally:
+            bar.close()
+            writer.close()
+        return status

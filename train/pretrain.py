@@ -1,0 +1,148 @@
+#!/usr/bin/env python
+"""Pretrain the visual-tactile encoder and energy prior (one variant) on human recordings.
+
+    python train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani
+    python train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani \\
+        --resume --max-minutes 9
+
+Held-out objects (``--val-objects``, default: the highest ~20% of object ids) are used for evaluation only.
+Writes ``ckpt.pt``, ``frozen.pt`` (what RL loads), ``metrics.json`` and ``tb/`` under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
+from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
+from dexmani_warp.prior.export import default_prior_path
+from dexmani_warp.prior.trainer import RunSettings, Trainer
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument(
+        "--variant",
+        default="dexmani",
+        help=f"one of {', '.join(VARIANTS)}, or a comma-separated list (each runs in --out/<variant>)",
+    )
+    p.add_argument(
+        "--preset", choices=PRESETS, default="default", help="model/optimiser size (docs/prior.md)"
+    )
+    p.add_argument("--data", type=Path, help="folder of human recordings (*.h5)")
+    p.add_argument(
+        "--synthetic",
+        type=int,
+        default=0,
+        metavar="N",
+        help="train on N random dataset-shaped windows instead of --data (smoke tests, benchmarks)",
+    )
+    p.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, export, TensorBoard)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument("--max-minutes", type=float, default=None, help="stop cleanly after this wall time")
+    p.add_argument("--epochs", type=int, default=None)
+    p.add_argument("--batch-size", type=int, default=None)
+    p.add_argument("--lr", type=float, default=None)
+    p.add_argument("--image-size", type=int, default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--val-objects", type=str, default=None, help="comma-separated held-out object ids")
+    p.add_argument("--device", default="auto", help="auto | cpu | cuda | cuda:N")
+    p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    p.add_argument("--eval-batches", type=int, default=8, help="validation batches per epoch (0 = all)")
+    p.add_argument(
+        "--install-default",
+        action="store_true",
+        help="copy frozen.pt to dexmani_warp/prior/pretrained/<variant>.pt (the prior RL uses by default)",
+    )
+    p.add_argument("--no-progress", action="store_true")
+    return p.parse_args(argv)
+
+
+def build_data(args, cfg):
+    """(train, held-out) datasets: recordings split by object, or synthetic windows."""
+    if args.synthetic:
+        from dexmani_warp.prior.synthetic import SyntheticWindows
+
+        return SyntheticWindows(cfg, args.synthetic, seed=args.seed), SyntheticWindows(
+            cfg, max(64, args.synthetic // 5), seed=args.seed + 1
+        )
+    if args.data is None:
+        raise SystemExit("--data: required (or pass --synthetic N)")
+    try:
+        held = parse_ids(args.val_objects) if args.val_objects else None
+        train_ids, val_ids = split_objects(object_ids(args.data), held)
+    except (ValueError, FileNotFoundError) as e:
+        raise SystemExit(f"--data {args.data}: {e}") from None
+    print(f"objects: train {train_ids}, held-out {val_ids or 'none'}")
+    train = window_dataset(args.data, cfg, train_ids)
+    return train, (window_dataset(args.data, cfg, val_ids) if val_ids else None)
+
+
+def install_default(run_dir: Path, variant: str) -> Path:
+    """Copy ``run_dir/frozen.pt`` to the packaged default prior path of ``variant`` (atomic)."""
+    dst = default_prior_path(variant)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dst.with_suffix(".tmp")
+    shutil.copyfile(run_dir / "frozen.pt", tmp)
+    tmp.replace(dst)
+    return dst
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    variants = [v.strip() for v in args.variant.split(",") if v.strip()]
+    bad = [v for v in variants if v not in VARIANTS]
+    if bad or not variants:
+        raise SystemExit(f"--variant: {bad or args.variant!r} not in {VARIANTS}")
+    torch.set_num_threads(args.threads)
+    device = ("cuda" if torch.cuda.is_available() else "cpu") if args.device == "auto" else args.device
+    overrides = {
+        k: v
+        for k, v in (
+            ("epochs", args.epochs),
+            ("batch_size", args.batch_size),
+            ("lr", args.lr),
+            ("image_size", args.image_size),
+        )
+        if v is not None
+    }
+    cfgs = [make_config(args.preset, v, seed=args.seed, **overrides) for v in variants]
+    train, val = build_data(args, cfgs[0])  # the windows depend on image size / history only
+    name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU"
+    for cfg in cfgs:
+        out = args.out / cfg.variant if len(cfgs) > 1 else args.out
+        print(
+            f"device {device} ({name}); variant {cfg.variant}, preset {args.preset}, "
+            f"{cfg.image_size}px/{cfg.patch}, dim {cfg.dim}x{cfg.depth}, "
+            f"{len(train)} train windows, {len(val) if val is not None else 0} held-out -> {out}"
+        )
+        run = RunSettings(
+            out,
+            device=device,
+            resume=args.resume,
+            max_minutes=args.max_minutes,
+            eval_batches=args.eval_batches or None,
+            progress=not args.no_progress,
+        )
+        t0 = time.monotonic()
+        trainer = Trainer(cfg, train, val, run)
+        status = trainer.fit()
+        wall = time.monotonic() - t0
+        print(f"{status}: epoch {trainer.epoch}/{trainer.cfg.epochs}, step {trainer.step}, wall {wall:.1f} s")
+        print("held-out: " + ", ".join(f"{k} {v:.4g}" for k, v in trainer.metrics.items()))
+        if status == "budget":
+            cmd = sys.argv if "--resume" in sys.argv else [*sys.argv, "--resume"]
+            print(f"budget reached; continue with: python {' '.join(cmd)}")
+        if args.install_default:
+            print(f"installed {install_default(out, cfg.variant)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
