@@ -66,7 +66,9 @@ class DexOnPolicyRunner(OnPolicyRunner):
             self.cfg["multi_gpu"] = None
             return
         if info.local_rank >= info.world_size or info.rank >= info.world_size:
-            raise ValueError(f"rank {info.rank} / local rank {info.local_rank} >= world size {info.world_size}")
+            raise ValueError(
+                f"rank {info.rank} / local rank {info.local_rank} >= world size {info.world_size}"
+            )
         self.cfg["multi_gpu"] = {
             "global_rank": info.rank,
             "local_rank": info.local_rank,
@@ -74,7 +76,9 @@ class DexOnPolicyRunner(OnPolicyRunner):
         }
         on_cuda = str(self.device).startswith("cuda")
         if on_cuda and self.device != f"cuda:{info.local_rank}":
-            raise ValueError(f"device '{self.device}' does not match local rank {info.local_rank} (want cuda:N)")
+            raise ValueError(
+                f"device '{self.device}' does not match local rank {info.local_rank} (want cuda:N)"
+            )
         if not dist.is_initialized():
             dist.init_process_group(
                 backend="nccl" if on_cuda else "gloo", rank=info.rank, world_size=info.world_size

@@ -1,0 +1,226 @@
+"""Guidance cost per control step (Algorithm 1: 9 candidates x N envs: FK, J, G+, log, energy), and the
+robot-vision cost (SensorCamera render + frozen encoder) per step.
+
+    python bench/guidance.py                     # 8192 envs on CUDA, LEAP, shipped prior (else random)
+    python bench/guidance.py --envs 64 --device cpu --steps 3 --vision-envs 2   # quick CPU check
+    python bench/guidance.py --iterations 5 --iter-envs 8192                   # PPO vs DexMani iteration time
+
+Prints the device, the configuration and per-part milliseconds (CUDA events; medians over --steps).
+Target (DESIGN.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import torch
+
+
+def _timer(device: torch.device):
+    if device.type == "cuda":
+
+        def run(fn, steps):
+            out = []
+            for _ in range(steps):
+                a, b = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+                a.record()
+                fn()
+                b.record()
+                torch.cuda.synchronize()
+                out.append(a.elapsed_time(b))
+            return statistics.median(out)
+
+        return run
+
+    def run_cpu(fn, steps):
+        out = []
+        for _ in range(steps):
+            t = time.perf_counter()
+            fn()
+            out.append(1e3 * (time.perf_counter() - t))
+        return statistics.median(out)
+
+    return run_cpu
+
+
+def _prior(path: str | None, variant: str, device):
+    from dexmani_warp.prior.config import make_config
+    from dexmani_warp.prior.export import FrozenPrior, default_prior_path, load_frozen_prior
+
+    p = path or default_prior_path(variant)
+    try:
+        return load_frozen_prior(p, expect_variant=variant, device=device), str(p)
+    except FileNotFoundError:
+        torch.manual_seed(0)
+        return FrozenPrior(make_config(variant=variant)).requires_grad_(False).to(
+            device
+        ).eval(), "random weights"
+
+
+def bench_guidance(args, device, run) -> None:
+    import newton
+
+    from dexmani_warp.hands import add_hand, load_hand
+    from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
+    from dexmani_warp.rl.candidate_kinematics import CandidateKinematics
+    from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, GuidanceContext
+
+    spec = load_hand(args.hand)
+    b = newton.ModelBuilder()
+    inst = add_hand(b, spec)
+    model = b.finalize(device=str(device))  # FK / J need only the (world-independent) joint tree
+    kin = CandidateKinematics.from_instance(model, inst)
+    prior, src = _prior(args.prior, "dexmani", device)
+    N, D, K = args.envs, spec.num_dofs, args.candidates
+    g = torch.Generator(device=device).manual_seed(0)
+    lo = torch.tensor(spec.joint_lower, device=device)
+    hi = torch.tensor(spec.joint_upper, device=device)
+    q = lo + (hi - lo) * torch.rand(N, D, device=device, generator=g)
+    p, J = (x.clone() for x in kin(q))
+    active = torch.rand(N, 5, device=device, generator=g) < 0.7
+    active[:, 4] &= torch.tensor(spec.active_slots[4], device=device)
+    m = contact_manipulability(p, J, active, validate=False)[1]
+    d = torch.tensor([0.0, 0.0, 1.0], device=device).expand(N, 3).contiguous()
+    z = torch.randn(N, prior.z_dim, device=device, generator=g)
+    ctx = GuidanceContext(q, p, J, active, m, d, z)
+    a0 = torch.rand(N, D, device=device, generator=g) * 2 - 1
+
+    def to_target(a):  # the task's affine action scaling, limits cached on the device
+        return lo + 0.5 * (a.clamp(-1.0, 1.0) + 1.0) * (hi - lo)
+
+    guid = Guidance(GuidanceConfig(num_candidates=K), prior, kin, to_target)
+    cand = guid.sample_candidates(a0)
+    q_tar = to_target(cand)
+    u = q_tar - q[:, None]
+    _, J_c = kin(q_tar)
+    _, v, _ = candidate_manipulability_change(p, J, J_c, u, active, m_t=m, validate=False)
+
+    parts = {
+        "candidate FK + J (Warp, 1 launch)": lambda: kin(q_tar),
+        "manipulability change (Warp, 1 launch)": lambda: candidate_manipulability_change(
+            p, J, J_c, u, active, m_t=m, validate=False
+        ),
+        "energy E(v | z, m, d) (torch)": lambda: prior.energy(v, z, m, d),
+        "whole guidance step (Algorithm 1)": lambda: guid(ctx, a0),
+    }
+    for fn in parts.values():  # warm-up (kernel compile, cuBLAS)
+        for _ in range(3):
+            fn()
+    print(f"guidance  hand={spec.name} D={D} envs={N} candidates={K + 1} prior={src} "
+          f"(z_dim {prior.z_dim}, energy_hidden {prior.config.energy_hidden})")  # fmt: skip
+    for name, fn in parts.items():
+        print(f"  {name:42s} {run(fn, args.steps):8.3f} ms / control step")
+    if device.type == "cuda":  # prove the step never waits on the host: any synchronising op raises here
+        torch.cuda.synchronize()
+        torch.cuda.set_sync_debug_mode("error")
+        try:
+            guid(ctx, a0)
+            verdict = "none (torch.cuda.set_sync_debug_mode('error') passed)"
+        except RuntimeError as e:
+            verdict = f"FOUND: {e}"
+        finally:
+            torch.cuda.set_sync_debug_mode("default")
+        print(f"  host synchronisations in the guidance step: {verdict}")
+
+
+def bench_vision(args, device, run) -> None:
+    from dexmani_warp.tasks import make_env
+
+    from dexmani_warp.rl.vision import CameraConfig, RobotCamera
+
+    prior, src = _prior(args.prior, "dexmani", device)
+    S, H, N = prior.config.image_size, prior.config.history, args.vision_envs
+    env = make_env(args.task, args.hand, num_envs=N, device=str(device))
+    cam = RobotCamera(env, CameraConfig(), image_size=S)
+    rgb_hist = torch.zeros(N, H, 3, S, S, dtype=torch.uint8, device=device)
+    tac = torch.zeros(N, H, 5, device=device)
+    for _ in range(2):
+        cam.render()
+        prior.encode(rgb_hist, tac)
+    print(f"vision    task={args.task} hand={args.hand} envs={N} image={S}px history={H} prior={src}")
+    print(f"  {'render (SensorCamera + DR)':42s} {run(cam.render, args.steps):8.3f} ms / control step")
+    t_enc = run(lambda: prior.encode(rgb_hist, tac), args.steps)
+    print(f"  {'encoder z = F(rgb, tactile)':42s} {t_enc:8.3f} ms / control step")
+
+
+def bench_iteration(args, device) -> None:
+    """Wall time per rsl_rl iteration, PPO vs DexMani (same env, same PPO settings); guidance share."""
+    from dexmani_warp.tasks import make_env
+    from rsl_rl.runners import OnPolicyRunner
+
+    from dexmani_warp.rl.methods import MethodConfig, build_method
+    from dexmani_warp.rl.ppo import ppo_preset
+
+    mcfg = MethodConfig(ppo=ppo_preset(args.preset))
+    res = {}
+    for method in ("ppo", "dexmani"):
+        env = make_env(args.task, args.hand, num_envs=args.iter_envs, device=str(device))
+        prior = None if method == "ppo" else _prior(args.prior, "dexmani", device)[0]
+        wenv, cfg = build_method(method, env, prior, mcfg)
+        runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
+        spent = [0.0]
+        if method == "dexmani":
+            actor, inner = runner.alg.actor, runner.alg.actor.bias
+
+            def timed(obs, a0, inner=inner, spent=spent):
+                t = time.perf_counter()
+                out = inner(obs, a0)
+                if device.type == "cuda":
+                    torch.cuda.synchronize()
+                spent[0] += time.perf_counter() - t
+                return out
+
+            actor.bias = timed
+        runner.learn(1)  # warm-up: compile, allocate
+        spent[0] = 0.0
+        t = time.perf_counter()
+        runner.learn(args.iterations)
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        res[method] = ((time.perf_counter() - t) / args.iterations, spent[0] / args.iterations)
+        del runner, wenv, env
+    (tp, _), (td, tg) = res["ppo"], res["dexmani"]
+    print(
+        f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
+        f"steps/iter={mcfg.ppo.num_steps_per_env}"
+    )
+    print(f"  PPO      {tp:8.3f} s / iteration")
+    share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
+    print(f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {share})")
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(
+        description=__doc__.split("\n")[0], formatter_class=argparse.RawTextHelpFormatter
+    )
+    ap.add_argument("--envs", type=int, default=8192, help="envs for the guidance benchmark")
+    ap.add_argument("--candidates", type=int, default=8, help="K perturbed candidates (+ a0)")
+    ap.add_argument("--hand", default="leap")
+    ap.add_argument("--task", default="cap", help="task for the vision benchmark")
+    ap.add_argument("--prior", default=None, help="frozen prior .pt (default: shipped, else random weights)")
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--steps", type=int, default=50, help="timed repetitions (median reported)")
+    ap.add_argument("--vision-envs", type=int, default=0, help="envs for the vision benchmark (0 = skip)")
+    ap.add_argument("--iterations", type=int, default=0, help="PPO vs DexMani rsl_rl iterations (0 = skip)")
+    ap.add_argument("--iter-envs", type=int, default=8192, help="envs for the iteration benchmark")
+    ap.add_argument(
+        "--preset", default="throughput", help="PPO preset of the iteration benchmark (rl/ppo.py)"
+    )
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1) if args.device == "cpu" else None
+    device = torch.device(args.device)
+    name = torch.cuda.get_device_name(device) if device.type == "cuda" else "CPU"
+    print(f"device: {name}  torch {torch.__version__}")
+    run = _timer(device)
+    with torch.inference_mode():
+        bench_guidance(args, device, run)
+        if args.vision_envs > 0:
+            bench_vision(args, device, run)
+    if args.iterations > 0:
+        bench_iteration(args, device)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,126 @@
+"""``build_method(name, env, prior, cfg)``: the wrapped env and rsl_rl runner config of each method.
+
+| method | prior variant | actor input | guidance |
+|---|---|---|---|
+| ppo | none | task obs | none |
+| vt | vt | z, task obs | none |
+| vtm | vtm | z, task obs | none (m is a pretraining target only, paper §4.2) |
+| vta | vta | z, task obs, retargeted human pose h(q) | none |
+| vta-e | vta-e | residual: base(z, obs), res(.., h(q), a0, b) | energy over human-pose changes |
+| dexmani | dexmani | residual: base(z, obs), res(.., m_t, a0, b) | energy over manipulability changes |
+
+Ablations (``MethodConfig.guidance.mode``) apply to the residual methods: energy / zero / shuffled / greedy-m.
+PPO hyper-parameters come from ``rl/ppo.py`` (default preset ``paper``: the supplement's table), identical
+for every method.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .candidate_kinematics import CandidateKinematics
+from .guidance import Guidance, GuidanceConfig
+from .ppo import PPOCfg, ppo_preset
+from .residual_actor import ResidualActor
+from .wrappers import MethodEnv, WrapperConfig
+
+METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")
+PRIOR_VARIANT = {"vt": "vt", "vtm": "vtm", "vta": "vta", "vta-e": "vta-e", "dexmani": "dexmani"}
+
+
+@dataclass
+class MethodConfig:
+    ppo: PPOCfg = field(
+        default_factory=lambda: ppo_preset("paper")
+    )  # rl/ppo.py presets: paper | throughput | cpu
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
+    lam_r: float = 0.5  # lambda_R: executed a = clip(a0 + lam_r * Δa)
+    res_init_std: float = 0.3  # initial std of Δa (the residual mean starts at 0)
+    camera: object | None = None  # vision.CameraConfig; None = defaults at the prior's image size
+    run_name: str = ""
+
+
+def _check_prior(name: str, prior) -> None:
+    want = PRIOR_VARIANT.get(name)
+    if want is None:
+        return
+    if prior is None:
+        raise ValueError(f"method {name!r} needs a frozen prior of variant {want!r} (got prior=None)")
+    got = prior.config.variant
+    if got != want:
+        raise ValueError(f"method {name!r} needs a prior of variant {want!r}, the given prior is {got!r}")
+
+
+def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, camera=None, retarget=None):
+    """-> (MethodEnv, runner_cfg dict for ``rsl_rl.runners.OnPolicyRunner``).
+
+    Args:
+        name: one of METHODS.
+        env: task env (``dexmani_warp.tasks.make_env``) on its device.
+        prior: ``FrozenPrior`` of the method's variant (None for ppo).
+        cfg: MethodConfig (defaults: paper PPO settings, sigma_a 0.1, b_max 0.1, lambda_R 0.5).
+        camera: override the RobotCamera (default: built from env.model at the prior's image size).
+        retarget: override the robot->human retargeting (default: ``FingertipRetarget.from_env(env)``).
+    """
+    if name not in METHODS:
+        raise ValueError(f"method {name!r}: must be one of {METHODS}")
+    cfg = cfg or MethodConfig()
+    _check_prior(name, prior)
+    residual = name in ("dexmani", "vta-e")
+    uses_human = name in ("vta", "vta-e")
+    if uses_human and retarget is None:
+        from .retarget import FingertipRetarget
+
+        retarget = FingertipRetarget.from_env(env)
+    if name != "ppo" and camera is None:
+        from .vision import CameraConfig, RobotCamera
+
+        cam_cfg = cfg.camera or CameraConfig()
+        camera = RobotCamera(env, cam_cfg, image_size=prior.config.image_size)
+    wcfg = WrapperConfig(
+        residual=residual,
+        lam_r=cfg.lam_r,
+        use_encoder=name != "ppo",
+        manip="human" if uses_human else ("m_t" if name == "dexmani" else None),
+        guidance=residual,
+    )
+    wenv = MethodEnv(env, wcfg, prior=prior, camera=camera, retarget=retarget)
+    p = cfg.ppo
+    critic_groups = [wcfg.critic_group] + (["z"] if wcfg.use_encoder else [])
+    base_groups = (["z"] if wcfg.use_encoder else []) + [wcfg.policy_group]
+    if residual:
+        gcfg = cfg.guidance
+        if name == "vta-e":
+            gcfg = GuidanceConfig(**{**gcfg.__dict__, "descriptor": "human_action"})
+        guidance = Guidance(
+            gcfg,
+            prior,
+            CandidateKinematics.from_spec(env.model, env.hand),
+            env.action_to_target,
+            retarget=retarget,
+        )
+        actor = {
+            "class_name": ResidualActor,
+            "base_groups": base_groups,
+            "residual_groups": ["manip"],
+            "guidance_group": "guidance",
+            "z_group": "z",
+            "manip_group": "manip",
+            "guidance": guidance,
+            "num_dofs": wenv.num_dofs,
+            "hidden_dims": list(p.actor_hidden),
+            "activation": p.activation,
+            "obs_normalization": p.obs_normalization,
+            "lam": cfg.lam_r,
+            "base_init_std": p.init_std,
+            "res_init_std": cfg.res_init_std,
+        }
+        actor_groups = base_groups + ["manip", "guidance"]
+    else:
+        actor = p.to_runner_cfg()["actor"]
+        actor_groups = base_groups + (["manip"] if uses_human else [])
+    run_name = cfg.run_name or (f"{name}-{cfg.guidance.mode}" if residual else name)
+    runner_cfg = p.to_runner_cfg(run_name=run_name)
+    runner_cfg["obs_groups"] = {"actor": actor_groups, "critic": critic_groups}
+    runner_cfg["actor"] = actor
+    return wenv, runner_cfg

@@ -1,0 +1,110 @@
+"""Typed PPO settings and their rsl-rl-lib 5.5.1 runner config.
+
+Presets: ``paper`` = supplement §3 (200 envs, 32 steps, 4 minibatches, 10 epochs, [1024, 1024, 512] ELU,
+lr 3e-4, clip 0.2, γ 0.96, λ 0.95, init std 0.8, KL 0.016, no entropy); ``throughput`` = the same algorithm
+sized for thousands of GPU envs (8192 envs, 16 steps, 8 minibatches, 5 epochs); ``cpu`` = a small smoke-test
+configuration for machines without a GPU (8 envs, 8 steps, [128, 128] nets).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+
+@dataclass
+class PPOCfg:
+    """PPO hyperparameters (names follow rsl_rl) plus the env count the preset is meant for."""
+
+    num_envs: int = 200
+    num_steps_per_env: int = 32
+    num_learning_epochs: int = 10
+    num_mini_batches: int = 4
+    learning_rate: float = 3e-4
+    schedule: str = "adaptive"
+    desired_kl: float = 0.016
+    clip_param: float = 0.2
+    gamma: float = 0.96
+    lam: float = 0.95
+    entropy_coef: float = 0.0
+    value_loss_coef: float = 1.0
+    max_grad_norm: float = 1.0
+    init_std: float = 0.8
+    actor_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])
+    critic_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])
+    activation: str = "elu"
+    obs_normalization: bool = True
+    save_interval: int = 50  # iterations between checkpoints
+
+    def to_runner_cfg(self, run_name: str = "", logger: str = "tensorboard") -> dict:
+        """The ``train_cfg`` dict of rsl_rl's ``OnPolicyRunner`` (actor and critic as separate MLPModels)."""
+        if self.num_envs * self.num_steps_per_env < self.num_mini_batches:
+            raise ValueError(
+                f"PPOCfg: num_envs*num_steps_per_env={self.num_envs * self.num_steps_per_env} < "
+                f"num_mini_batches={self.num_mini_batches}"
+            )
+        return {
+            "num_steps_per_env": self.num_steps_per_env,
+            "save_interval": self.save_interval,
+            "run_name": run_name,
+            "logger": logger,
+            "check_for_nan": True,
+            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "algorithm": {
+                "class_name": "PPO",
+                "learning_rate": self.learning_rate,
+                "num_learning_epochs": self.num_learning_epochs,
+                "num_mini_batches": self.num_mini_batches,
+                "clip_param": self.clip_param,
+                "gamma": self.gamma,
+                "lam": self.lam,
+                "entropy_coef": self.entropy_coef,
+                "desired_kl": self.desired_kl,
+                "schedule": self.schedule,
+                "max_grad_norm": self.max_grad_norm,
+                "value_loss_coef": self.value_loss_coef,
+            },
+            "actor": {
+                "class_name": "MLPModel",
+                "hidden_dims": list(self.actor_hidden),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+                "distribution_cfg": {
+                    "class_name": "GaussianDistribution",
+                    "init_std": self.init_std,
+                    "std_type": "scalar",
+                },
+            },
+            "critic": {
+                "class_name": "MLPModel",
+                "hidden_dims": list(self.critic_hidden),
+                "activation": self.activation,
+                "obs_normalization": self.obs_normalization,
+            },
+        }
+
+
+PRESETS: dict[str, PPOCfg] = {
+    "paper": PPOCfg(),
+    "throughput": PPOCfg(num_envs=8192, num_steps_per_env=16, num_learning_epochs=5, num_mini_batches=8),
+    "cpu": PPOCfg(
+        num_envs=8,
+        num_steps_per_env=8,
+        num_learning_epochs=2,
+        num_mini_batches=2,
+        actor_hidden=[128, 128],
+        critic_hidden=[128, 128],
+        save_interval=5,
+    ),
+}
+
+
+def ppo_preset(name: str, **overrides) -> PPOCfg:
+    """A copy of preset ``name`` (paper | throughput | cpu) with field ``overrides``."""
+    if name not in PRESETS:
+        raise ValueError(f"PPO preset: expected one of {sorted(PRESETS)}, got {name!r}")
+    fields = {f.name for f in dataclasses.fields(PPOCfg)}
+    bad = sorted(set(overrides) - fields)
+    if bad:
+        raise ValueError(f"PPO preset {name!r}: unknown field(s) {bad}")
+    return dataclasses.replace(PRESETS[name], **overrides)

@@ -1,0 +1,96 @@
+"""Algorithm 1: argmin of a planted energy, clipping, validity masking, candidate noise, ablation scores."""
+
+import pytest
+import torch
+from rl_fake_env import FakeRotationEnv
+from rl_priors import PlantedPrior
+
+from dexmani_warp.manipulability import candidate_manipulability_change
+from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, GuidanceContext, unvech
+
+
+@pytest.fixture(scope="module")
+def env(allegro_model):
+    return FakeRotationEnv(allegro_model)
+
+
+def _ctx(env, z=None, active=None):
+    act = torch.tensor([[True] * 4 + [False]] * env.num_envs) if active is None else active
+    from dexmani_warp.manipulability import contact_manipulability
+
+    m = contact_manipulability(env.fingertip_pos, env.fingertip_jac, act)[1]
+    z = torch.arange(env.num_envs, dtype=torch.float32)[:, None].repeat(1, 4) if z is None else z
+    return GuidanceContext(env.joint_q, env.fingertip_pos, env.fingertip_jac, act, m, env.task_axis, z)
+
+
+def _guidance(env, **kw):
+    return Guidance(GuidanceConfig(**kw), PlantedPrior(), env.kin, env.action_to_target)
+
+
+def test_picks_argmin_of_planted_energy_and_clips(env):
+    g = _guidance(env, b_max=0.05, sigma_a=0.3)
+    ctx = _ctx(env)
+    a0 = torch.rand(env.num_envs, 16) * 1.6 - 0.8
+    out = g(ctx, a0)
+    planted = PlantedPrior().energy(out.v_hat, ctx.z, ctx.m, ctx.d)
+    expect = torch.where(out.valid, planted, torch.inf).argmin(-1)
+    assert out.valid.any(-1).all()
+    assert torch.equal(out.index, expect)
+    torch.testing.assert_close(out.score[out.valid], planted[out.valid])
+    a_star = out.candidates[torch.arange(env.num_envs), expect]
+    torch.testing.assert_close(out.b, (a_star - a0).clamp(-0.05, 0.05))
+    assert out.b.abs().max() <= 0.05 + 1e-7 and out.b.abs().max() > 0
+    # the planted minimum is the best of the nine: no candidate scores lower
+    assert (out.score.min(-1).values == planted.gather(1, expect[:, None])[:, 0]).all()
+
+
+def test_bias_is_zero_with_fewer_than_two_contacts(env):
+    act = torch.tensor(
+        [[True] * 4 + [False], [True, False, False, False, False], [True, True, False, False, False]]
+    )
+    out = _guidance(env, sigma_a=0.3)(_ctx(env, active=act), torch.zeros(env.num_envs, 16))
+    assert not out.has_guidance[1] and out.b[1].abs().max() == 0 and not out.valid[1].any()
+    assert out.has_guidance[0] and out.has_guidance[2]
+
+
+def test_candidates_are_a0_plus_clipped_gaussian(env):
+    g = _guidance(env, sigma_a=0.2, num_candidates=8)
+    a0 = torch.zeros(4000, 16)
+    a0[:, 0] = 0.95  # near the limit: clipping must hold
+    c = g.sample_candidates(a0)
+    assert c.shape == (4000, 9, 16) and torch.equal(c[:, 0], a0)
+    assert c.abs().max() <= 1.0 and (c[:, 1:, 0] == 1.0).any()
+    assert abs(float(c[:, 1:, 1:].std()) - 0.2) < 0.01
+
+
+def test_ablation_scores(env):
+    ctx = _ctx(env)
+    a0 = torch.rand(env.num_envs, 16) - 0.5
+    zero = _guidance(env, mode="zero")(ctx, a0)
+    assert zero.b.abs().max() == 0
+    # shuffled: the energy sees another env's context (z[:,0] = env index identifies it)
+    sh = _guidance(env, mode="shuffled")(ctx, a0)
+    own = -(sh.v_hat @ PlantedPrior().w)
+    ratio = (sh.score / own)[sh.valid].view(-1)
+    used = torch.where(sh.valid, sh.score / own, torch.nan).nanmean(-1) - 1.0  # = z[perm, 0]
+    assert torch.isfinite(ratio).all()
+    torch.testing.assert_close(used.sort().values, ctx.z[:, 0].sort().values)  # a permutation of the envs
+    assert ((used - ctx.z[:, 0]).abs() > 0.5).all()  # ... in which no env keeps its own context
+    # greedy-m: argmax over valid of the transmission ratio about d, i.e. argmin d^T M^-1 d
+    gm = _guidance(env, mode="greedy-m")(ctx, a0)
+    q_tar = env.action_to_target(gm.candidates)
+    _, J_c = env.kin(q_tar)
+    m_a, _, valid = candidate_manipulability_change(
+        ctx.p, ctx.J, J_c.clone(), q_tar - ctx.q[:, None], ctx.active, m_t=ctx.m
+    )
+    lam, V = torch.linalg.eigh(unvech(m_a))
+    minv = V @ torch.diag_embed(torch.exp(-lam)) @ V.transpose(-1, -2)
+    s = torch.einsum("ni,nkij,nj->nk", ctx.d, minv, ctx.d)
+    assert torch.equal(gm.index, torch.where(valid, s, torch.inf).argmin(-1))
+
+
+def test_config_errors_name_the_field():
+    with pytest.raises(ValueError, match="mode"):
+        GuidanceConfig(mode="random")
+    with pytest.raises(ValueError, match="sigma_a"):
+        GuidanceConfig(sigma_a=0.0)

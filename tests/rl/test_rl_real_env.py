@@ -1,0 +1,75 @@
+"""On the real task env (LEAP + Unscrew Cap, 2 envs): kinematics agree with the env's, DexMani trains."""
+
+import pytest
+import torch
+from rl_priors import tiny_frozen_prior
+from rsl_rl.runners import OnPolicyRunner
+
+from dexmani_warp.rl.candidate_kinematics import CandidateKinematics
+from dexmani_warp.rl.methods import MethodConfig, build_method
+from dexmani_warp.rl.ppo import ppo_preset
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def env():
+    from dexmani_warp.tasks import make_env
+
+    return make_env("cap", "leap", num_envs=2, device="cpu")
+
+
+def test_candidate_kinematics_agree_with_the_env(env):
+    env.step(0.3 * torch.ones(env.num_envs, env.num_actions))
+    kin = CandidateKinematics.from_spec(env.model, env.hand)
+    for w in range(env.num_envs):  # the chains of every world give the same result (world-independent data)
+        p, J = CandidateKinematics.from_spec(env.model, env.hand, world=w)(env.joint_q)
+        torch.testing.assert_close(p, env.fingertip_pos, atol=1e-5, rtol=0)
+        torch.testing.assert_close(J, env.fingertip_jac, atol=1e-4, rtol=0)
+    assert kin.active_slots.tolist() == list(env.hand.active_slots)
+
+
+def test_dexmani_trains_two_iterations_on_the_real_env(env):
+    cfg = MethodConfig(
+        ppo=ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hidden=[32, 32])
+    )
+    wenv, rcfg = build_method("dexmani", env, tiny_frozen_prior("dexmani"), cfg)
+    runner = OnPolicyRunner(wenv, rcfg, log_dir=None, device="cpu")
+    runner.learn(num_learning_iterations=2)
+    obs = wenv.get_observations()
+    assert obs["z"].shape == (2, 24) and torch.isfinite(obs["z"]).all()
+    assert obs["guidance"].shape[-1] == 16 + 15 + 15 * 16 + 5 + 3
+
+
+def test_export_cli_on_a_trained_checkpoint(env, tmp_path):
+    """train -> runner.save -> ``python -m dexmani_warp.rl.export`` -> the ONNX / TorchScript files run."""
+    from dexmani_warp.prior.export import export_frozen
+    from dexmani_warp.rl import export
+
+    prior = tiny_frozen_prior("dexmani")
+    prior.cfg = prior.config  # export_frozen reads model.cfg
+    export_frozen(prior, tmp_path / "prior.pt")
+    cfg = MethodConfig(
+        ppo=ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hidden=[32, 32])
+    )
+    wenv, rcfg = build_method("dexmani", env, prior, cfg)
+    runner = OnPolicyRunner(wenv, rcfg, log_dir=None, device="cpu")
+    runner.learn(num_learning_iterations=1)
+    runner.save(str(tmp_path / "model.pt"))
+    out = tmp_path / "exported"
+    argv = [
+        "--checkpoint",
+        str(tmp_path / "model.pt"),
+        "--prior",
+        str(tmp_path / "prior.pt"),
+        "--out",
+        str(out),
+    ]
+    export.main([*argv, "--task", "cap", "--hand", "leap", "--hidden", "32", "32"])
+    jit = torch.jit.load(str(out / "policy.pt"))
+    actor = runner.alg.actor
+    x = torch.cat([wenv.get_observations()[n] for n in actor.export_groups], -1)
+    xi = torch.randn(2, 8, actor.A)
+    with torch.no_grad():
+        torch.testing.assert_close(jit(x, xi), export.deployment_module(actor)(x, xi), atol=1e-5, rtol=0)
+    assert (out / "policy.onnx").is_file()
