@@ -1,0 +1,210 @@
+"""Synthetic human rotation demonstrations in the recording format: ``python -m dexmani_warp.human.synth``.
+
+The paper's glove data is not public; this generator writes the same raw streams (21 Manus-order keypoints,
+wrist pose, 256 Juqiao taxels, RGB) from a kinematic finger-gaiting model (see gait.py and
+docs/human_data.md): a right hand with Buchholz segment ratios and a random size turns one of 27 objects about
+the wrist z axis, one digit releasing at a time. Recording i depends only on (seed, i), so results do not
+depend on --workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .format import Recording, write_recording
+from .gait import hand_object_clearance, plan_gait, rollout, smooth_noise
+from .kinematics import HandModel
+from .shapes import OBJECTS, ObjectSpec, get_object
+from .tactile import BEND_TAXELS, FINGER_GRID, PALM_TAXELS
+
+_PLAN_ATTEMPTS = 30
+
+
+@dataclass(frozen=True)
+class SynthConfig:
+    """Generator settings (lengths m, angles rad, time s)."""
+
+    recordings: int = 200
+    seed: int = 0
+    frames_min: int = 500
+    frames_max: int = 600
+    fps: float = 30.0
+    image_size: int = 64  # 0 = no RGB
+    cameras: int = 1
+    omega_min: float = 0.8  # mean object angular speed, rad/s
+    omega_max: float = 1.4
+    hand_length: tuple[float, float] = (0.17, 0.21)
+    taxel_noise: float = 1.5  # counts (uint8)
+    keypoint_noise: float = 0.0  # m, Gaussian; Manus keypoints come from a fixed skeleton, so 0 by default
+    objects: tuple[str, ...] = ()  # object names; empty = all 27, cycled
+
+    def __post_init__(self):
+        if self.recordings < 1:
+            raise ValueError(f"recordings: must be >= 1, got {self.recordings}")
+        if not 16 <= self.frames_min <= self.frames_max:
+            raise ValueError(
+                f"frames_min/frames_max: need 16 <= min <= max, got {self.frames_min}, {self.frames_max}"
+            )
+        if self.image_size < 0 or self.cameras not in (1, 2):
+            raise ValueError(
+                f"image_size >= 0 and cameras in (1, 2) required, got {self.image_size}, {self.cameras}"
+            )
+        for name in self.objects:
+            get_object(name)
+
+
+def _taxels(rng, gap: np.ndarray, q: np.ndarray, noise: float) -> np.ndarray:
+    """Juqiao frames [T,256] uint8 from pad compression (-gap, m) per digit [T,5] and joint angles [T,20]."""
+    T = gap.shape[0]
+    depth_mm = np.maximum(-gap, 0.0) * 1e3  # [T,5]
+    row_w = np.array([1.0, 0.75, 0.2, 0.05])
+    w = row_w[None, :, None] * rng.uniform(0.7, 1.0, size=(5, 1, 3))  # [5,4,3]
+    gain = rng.uniform(40.0, 70.0, size=5)  # counts per mm of compression at the tip row
+    out = np.zeros((T, 256))
+    vals = depth_mm[:, :, None, None] * gain[None, :, None, None] * w[None]  # [T,5,4,3]
+    out[:, FINGER_GRID.reshape(-1)] = vals.reshape(T, -1)
+    pip = np.maximum(q[:, 2::4], 0.0)
+    out[:, BEND_TAXELS] = 255.0 * np.clip(pip / 1.75, 0.0, 1.0)
+    active = np.concatenate([FINGER_GRID.reshape(-1), BEND_TAXELS, PALM_TAXELS])
+    baseline = rng.uniform(0.0, 3.0, size=active.size)
+    out[:, active] += baseline + noise * rng.standard_normal((T, active.size))
+    return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+
+
+def _wrist_poses(rng, T: int) -> tuple[np.ndarray, np.ndarray]:
+    """World pose of the wrist: palm down above a table, a random yaw, slow drift. -> R [T,3,3], p [T,3]."""
+    base = Rotation.from_euler("z", rng.uniform(-np.pi, np.pi)) * Rotation.from_euler("x", np.pi)
+    drift = smooth_noise(rng, T, 6, knots=max(3, T // 90))
+    rot = Rotation.from_rotvec(np.radians(4.0) * drift[:, :3]) * base
+    p = np.array([0.0, 0.0, 0.3]) + 0.01 * drift[:, 3:]
+    return rot.as_matrix(), p
+
+
+def generate_recording(cfg: SynthConfig, index: int) -> Recording:
+    """Recording ``index`` of the dataset defined by ``cfg`` (deterministic in (cfg.seed, index))."""
+    rng = np.random.default_rng([cfg.seed, index])
+    names = cfg.objects or tuple(o.name for o in OBJECTS)
+    spec: ObjectSpec = get_object(names[index % len(names)])
+    hl = rng.uniform(*cfg.hand_length)
+    model = HandModel.from_size(hl, hl * rng.uniform(0.42, 0.48))
+    T = int(rng.integers(cfg.frames_min, cfg.frames_max + 1))
+    omega = rng.uniform(cfg.omega_min, cfg.omega_max) * (1.0 + 0.25 * smooth_noise(rng, T, 1, knots=6)[:, 0])
+    theta = np.concatenate([[0.0], np.cumsum(omega[:-1] / cfg.fps)])
+    theta *= max(1.0, 1.05 * 2 * np.pi / theta[-1])  # at least one full turn per episode, even when short
+    for _ in range(_PLAN_ATTEMPTS):  # the planner checks one turn; accept only if the whole episode is clean
+        plan = plan_gait(spec, model, rng, tries=400)
+        out = rollout(plan, spec, model, theta, rng)
+        if out["reachable"].all():
+            d, mask = hand_object_clearance(spec, model, out["keypoints"], theta, plan)
+            if d[:, mask].min() >= -1e-3:
+                break
+    else:
+        raise RuntimeError(f"recording {index} ({spec.name}): no clean episode in {_PLAN_ATTEMPTS} plans")
+    kp_w = out["keypoints"]
+    R, p = _wrist_poses(rng, T)
+    kp = np.einsum("tij,tkj->tki", R, kp_w) + p[:, None, :]
+    if cfg.keypoint_noise > 0:
+        kp = kp + cfg.keypoint_noise * rng.standard_normal(kp.shape)
+    wrist = np.concatenate([p, Rotation.from_matrix(R).as_quat()], 1)
+    c3 = np.array([plan.center[0], plan.center[1], plan.z_near])
+    R_obj = R @ Rotation.from_euler("z", theta[:, None]).as_matrix()
+    obj = np.concatenate([p + R @ c3, Rotation.from_matrix(R_obj).as_quat()], 1)
+    taxels = _taxels(rng, out["gap"], out["q"], cfg.taxel_noise)
+    subject = int(rng.integers(0, 8))
+    rgb = {}
+    if cfg.image_size > 0:
+        from .render import render_recording
+
+        rgb = render_recording(kp, model, spec, obj, wrist, cfg.image_size, cameras=cfg.cameras)
+    return Recording(
+        keypoints=kp.astype(np.float32),
+        wrist_pose=wrist.astype(np.float32),
+        taxels=taxels,
+        fps=cfg.fps,
+        task=spec.task,
+        object_id=spec.object_id,
+        subject_id=subject,
+        axis=np.array([0.0, 0.0, 1.0]),
+        object_name=spec.name,
+        rgb=rgb,
+        object_pose=obj.astype(np.float32),
+        object_shape=spec.to_json(),
+        generator={
+            "config": asdict(cfg),
+            "index": index,
+            "hand_length": model.hand_length,
+            "hand_breadth": model.hand_breadth,
+            "active_digits": plan.active.astype(int).tolist(),
+            "object_center_wrist": c3.tolist(),
+            "gait_cycle_rad": plan.cycle,
+            "pad_compression_m": plan.press,
+        },
+    )
+
+
+def _work(args) -> tuple[str, int]:
+    cfg, index, out = args
+    path = Path(out) / f"rec_{index:05d}.h5"
+    rec = generate_recording(cfg, index)
+    write_recording(path, rec)
+    return str(path), rec.num_frames
+
+
+def generate_dataset(
+    cfg: SynthConfig, out, *, workers: int = 1, progress: bool = True
+) -> list[tuple[str, int]]:
+    """Write ``cfg.recordings`` files ``rec_XXXXX.h5`` under ``out``; returns [(path, frames)]."""
+    from tqdm import tqdm
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs = [(cfg, i, str(out)) for i in range(cfg.recordings)]
+    bar = tqdm(total=len(jobs), desc="recordings", unit="rec", disable=not progress)
+    results = []
+    if workers <= 1:
+        for j in jobs:
+            results.append(_work(j))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(workers) as ex:
+            for r in ex.map(_work, jobs, chunksize=1):
+                results.append(r)
+                bar.update()
+    bar.close()
+    return results
+
+
+def main(argv=None) -> None:
+    d = SynthConfig()
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default="data/human", help="output folder (default: data/human)")
+    ap.add_argument(
+        "--recordings", type=int, default=d.recordings, help=f"number of recordings ({d.recordings})"
+    )
+    ap.add_argument("--seed", type=int, default=d.seed)
+    ap.add_argument("--frames-min", type=int, default=d.frames_min)
+    ap.add_argument("--frames-max", type=int, default=d.frames_max)
+    ap.add_argument(
+        "--image-size", type=int, default=d.image_size, help="RGB size in pixels, 0 = no RGB (64)"
+    )
+    ap.add_argument("--cameras", type=int, default=d.cameras, choices=(1, 2))
+    ap.add_argument("--objects", nargs="*", default=[], help="object names (default: all 27)")
+    ap.add_argument("--workers", type=int, default=max(1, min(8, os.cpu_count() or 1)))
+    a = ap.parse_args(argv)
+    cfg = SynthConfig(
+        recordings=a.recordings, seed=a.seed, frames_min=a.frames_min, frames_max=a.frames_max,
+        image_size=a.image_size, cameras=a.cameras, objects=tuple(a.objects),
+    )  # fmt: skip
+    res = generate_dataset(cfg, a.out, workers=a.workers)
+    print(f"wrote {len(res)} recordings, {sum(n for _, n in res)} frames to {a.out}")
+
+
+if __name__ == "__main__":
+    main()
