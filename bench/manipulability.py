@@ -23,7 +23,7 @@ import warp as wp
 from dexmani_warp.kernels.manipulability import candidate_manipulability_kernel, vec6f
 from tqdm import tqdm
 
-from dexmani_warp.interop import default_device, init_warp
+from dexmani_warp.interop import default_device, init_warp, normalize_device
 from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
 
 
@@ -91,7 +91,7 @@ def bench_config(B: int, K: int, D: int, device: torch.device, iters: int, warmu
         iters,
         warmup,
     )
-    wdev = wp.device_from_torch(device)
+    wdev = wp.device_from_torch(normalize_device(device))
     outs = [
         torch.empty(B, K, 6, device=device),
         torch.empty(B, K, 6, device=device),

@@ -30,6 +30,14 @@ def default_device() -> str:
     return "cuda" if torch.cuda.is_available() else "cpu"
 
 
+def normalize_device(device) -> torch.device:
+    """``torch.device`` with an explicit index for CUDA (``"cuda"`` -> ``cuda:<current>``)."""
+    dev = torch.device(device)
+    if dev.type == "cuda" and dev.index is None:
+        dev = torch.device("cuda", torch.cuda.current_device())
+    return dev
+
+
 def warp_device(t: torch.Tensor) -> str:
     """Warp device string for a torch tensor's device (``"cpu"`` or ``"cuda:N"``)."""
     init_warp()
@@ -42,7 +50,7 @@ def as_tensor(x, name: str, *, dtype: torch.dtype | None = None, device=None) ->
         x = torch.from_numpy(np.ascontiguousarray(x))
     elif not isinstance(x, torch.Tensor):
         raise TypeError(f"{name}: expected a torch.Tensor or numpy.ndarray, got {type(x).__name__}")
-    if device is not None and x.device != torch.device(device):
+    if device is not None and x.device != normalize_device(device):
         raise ValueError(f"{name}: is on {x.device} but the other inputs are on {device}")
     if dtype is not None and x.dtype != dtype:
         x = x.to(dtype)

@@ -3,6 +3,9 @@ checkpoints with resume (also mid-epoch), a wall-clock budget, evaluation and a 
 
 Output folder: ``ckpt.pt`` (resumable training state), ``frozen.pt`` (``export.export_frozen``),
 ``metrics.json`` (last evaluation), ``tb/`` (TensorBoard).
+
+Multi-process (``RunSettings.dist``, see ``distributed.py``): the model is wrapped in DDP, each rank trains on
+its shard of every global batch, and only rank 0 logs, evaluates and writes files.
 """
 
 from __future__ import annotations
@@ -20,6 +23,17 @@ from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
 
 from .config import PriorConfig
+from .distributed import (
+    DistInfo,
+    barrier,
+    broadcast_flag,
+    call_on_main,
+    global_batch_size,
+    mean_over_ranks,
+    rank_seed,
+    shard_batches,
+    wrap_ddp,
+)
 from .evaluation import evaluate_prior
 from .export import atomic_torch_save, export_frozen
 from .model import PriorModel, select_targets
@@ -39,6 +53,7 @@ class RunSettings:
     norm_batches: int = 8  # batches used to fit the m normalisation
     eval_batches: int | None = 8  # per evaluation (None = whole validation set)
     progress: bool = True
+    dist: DistInfo | None = None  # torchrun process group (None = one process); joined by the caller
 
 
 def atomic_write_json(obj, path: Path) -> None:
@@ -70,27 +85,30 @@ def fit_normalization(model: PriorModel, data, batch_size: int, device: str, n_b
 
 
 class Trainer:
-    """Train ``PriorModel(cfg)`` on ``train_data``, evaluate on ``val_data`` (held-out objects) each epoch."""
+    """Train ``PriorModel(cfg)`` on ``train_data``, evaluate on ``val_data`` (held-out objects) each epoch.
+
+    ``cfg.batch_size`` is the global batch; with ``run.dist`` of G ranks each trains on batch_size / G.
+    """
 
     def __init__(self, cfg: PriorConfig, train_data, val_data, run: RunSettings):
         self.run, self.train_data, self.val_data = run, train_data, val_data
+        self.dist = run.dist or DistInfo()
+        self.main = self.dist.is_main
         self.out = Path(run.out_dir)
-        self.out.mkdir(parents=True, exist_ok=True)
+        if self.main:
+            self.out.mkdir(parents=True, exist_ok=True)
         self.ckpt_path = self.out / "ckpt.pt"
         self.device = torch.device(run.device)
         self.amp = cfg.amp and self.device.type == "cuda"
         n = len(train_data)
         if n == 0:
             raise ValueError("train_data: no training windows")
-        self.batch_size = min(cfg.batch_size, n)
+        self.batch_size = global_batch_size(cfg.batch_size, n, self.dist.world_size)  # global
+        self.rank_batch = self.batch_size // self.dist.world_size
         self.steps_per_epoch = max(1, n // self.batch_size)
         self.epoch = self.step = self.batch_in_epoch = 0
         self.metrics: dict[str, float] = {}
-        start = self._load_checkpoint(cfg) if run.resume and self.ckpt_path.exists() else None
-        if start is None and self.ckpt_path.exists() and not run.resume:
-            raise FileExistsError(
-                f"{self.ckpt_path}: a run exists here; pass --resume or choose another --out"
-            )
+        start, self._ckpt = call_on_main(self.dist, lambda: self._find_checkpoint(cfg))
         self.cfg = cfg if start is None else start
         torch.manual_seed(self.cfg.seed)
         self.model = PriorModel(self.cfg).to(self.device)
@@ -106,11 +124,24 @@ class Trainer:
             fit_normalization(self.model, train_data, self.batch_size, run.device, run.norm_batches)
         else:
             self._restore_state()
+        if self.dist.rank > 0:  # own masks / negatives per rank; rank 0 keeps the single-process stream
+            torch.manual_seed(rank_seed(self.cfg.seed, self.dist.rank, self.step))
+        self.loss_fn = wrap_ddp(self.model, self.dist, self.device)  # DDP for G > 1, else model.losses
 
     # ------------------------------------------------------------------ checkpoints
-    def _load_checkpoint(self, cfg: PriorConfig) -> PriorConfig:
-        self._ckpt = torch.load(self.ckpt_path, map_location="cpu", weights_only=False)
-        saved = PriorConfig.from_dict(self._ckpt["config"])
+    def _find_checkpoint(self, cfg: PriorConfig) -> tuple[PriorConfig | None, dict | None]:
+        """(saved config, checkpoint) to resume from, or (None, None) for a fresh run (rank 0 decides)."""
+        if not self.ckpt_path.exists():
+            return None, None
+        if not self.run.resume:
+            raise FileExistsError(
+                f"{self.ckpt_path}: a run exists here; pass --resume or choose another --out"
+            )
+        ckpt = torch.load(self.ckpt_path, map_location="cpu", weights_only=False)
+        return self._check_config(cfg, ckpt), ckpt
+
+    def _check_config(self, cfg: PriorConfig, ckpt: dict) -> PriorConfig:
+        saved = PriorConfig.from_dict(ckpt["config"])
         diff = {k for k, v in cfg.to_dict().items() if saved.to_dict()[k] != v} - set(RESUMABLE_CHANGES)
         if diff:
             fields = ", ".join(
@@ -132,7 +163,9 @@ class Trainer:
         del self._ckpt
 
     def save(self) -> None:
-        """Atomic checkpoint + frozen export + metrics.json."""
+        """Atomic checkpoint (unwrapped model: any G resumes it), frozen export, metrics.json; rank 0 only."""
+        if not self.main:
+            return
         atomic_torch_save(
             {
                 "config": self.cfg.to_dict(),
@@ -145,6 +178,7 @@ class Trainer:
                 "metrics": self.metrics,
                 "rng_cpu": torch.get_rng_state(),
                 "rng_cuda": torch.cuda.get_rng_state(self.device) if self.device.type == "cuda" else None,
+                "world_size": self.dist.world_size,  # informative: the position is in global batches
             },
             self.ckpt_path,
         )
@@ -172,31 +206,28 @@ class Trainer:
         """Train until ``cfg.epochs`` or the time budget; returns ``"done"`` or ``"budget"``."""
         t0 = time.monotonic()
         budget = None if self.run.max_minutes is None else self.run.max_minutes * 60.0
-        writer = SummaryWriter(str(self.out / "tb"))
+        writer = SummaryWriter(str(self.out / "tb")) if self.main else None
         bar = tqdm(
             total=self.total_steps,
             initial=self.step,
-            disable=not self.run.progress,
+            disable=not (self.run.progress and self.main),
             desc=self.cfg.variant,
             dynamic_ncols=True,
         )
-        status = "done"
+        status, first_step = "done", self.step + 1
         try:
             while self.epoch < self.cfg.epochs:
                 self.model.train()
                 gen = torch.Generator().manual_seed(
                     self.cfg.seed * 100003 + self.epoch * 7919 + self.batch_in_epoch
                 )
-                batches = self.train_data.batches(
-                    self.batch_size, self.run.device, shuffle=True, generator=gen
-                )
+                # this rank's shard of each global batch; ragged last batch dropped (exact steps_per_epoch)
+                batches = shard_batches(self.train_data, self.batch_size, self.dist, self.run.device, gen)
                 for batch in batches:
                     if self.batch_in_epoch >= self.steps_per_epoch:
                         break
-                    if batch["rgb"].shape[0] < self.batch_size:
-                        continue  # drop a ragged last batch (keeps steps_per_epoch exact)
                     with torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.amp):
-                        loss, terms = self.model.losses(batch)
+                        loss, terms = self.loss_fn(batch)
                     self.opt.zero_grad(set_to_none=True)
                     loss.backward()
                     gnorm = torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.cfg.grad_clip)
@@ -205,26 +236,36 @@ class Trainer:
                     self.step += 1
                     self.batch_in_epoch += 1
                     bar.update(1)
-                    if self.step % self.run.log_every == 0 or self.step == 1:
-                        for k, v in terms.items():
-                            writer.add_scalar(f"train/{k}", float(v), self.step)
-                        writer.add_scalar("train/lr", self.sched.get_last_lr()[0], self.step)
-                        writer.add_scalar("train/grad_norm", float(gnorm), self.step)
-                        bar.set_postfix(loss=f"{float(terms['total']):.3f}", ep=self.epoch)
-                    if budget is not None and time.monotonic() - t0 > budget:
-                        status = "budget"
-                        break
+                    log_now = self.step % self.run.log_every == 0 or self.step == 1
+                    if log_now:
+                        terms = mean_over_ranks(self.dist, terms)  # a collective: every rank takes part
+                        if self.main:
+                            for k, v in terms.items():
+                                writer.add_scalar(f"train/{k}", float(v), self.step)
+                            writer.add_scalar("train/lr", self.sched.get_last_lr()[0], self.step)
+                            writer.add_scalar("train/grad_norm", float(gnorm), self.step)
+                            bar.set_postfix(loss=f"{float(terms['total']):.3f}", ep=self.epoch)
+                    # budget: every step in one process; with several, rank 0 decides (a host sync) at log
+                    # steps and the first step, so --max-minutes 0 still stops after one step
+                    sync = log_now or self.step == first_step or not self.dist.is_distributed
+                    if budget is not None and sync:
+                        if broadcast_flag(self.dist, time.monotonic() - t0 > budget, self.device):
+                            status = "budget"
+                            break
                 if status == "budget":
                     break
                 self.epoch += 1
                 self.batch_in_epoch = 0
-                self.metrics = self.evaluate()
-                for k, v in self.metrics.items():
-                    writer.add_scalar(f"val/{k}", v, self.step)
+                if self.main:  # the other ranks wait in their next collective
+                    self.metrics = self.evaluate()
+                    for k, v in self.metrics.items():
+                        writer.add_scalar(f"val/{k}", v, self.step)
                 self.save()
             if status == "budget":
                 self.save()
+            barrier(self.dist)  # every rank returns once rank 0's files are written
         finally:
             bar.close()
-            writer.close()
+            if writer is not None:
+                writer.close()
         return status

@@ -1,0 +1,119 @@
+"""Simulation throughput of the task environments (tactile and m_t on, random actions, full VecEnv step).
+
+    python bench/sim_throughput.py               # GPU: every hand on cap + every task on LEAP, N = 1k/4k/8k
+    python bench/sim_throughput.py --quick              # CPU smoke: N = 2, LEAP, cap
+    python bench/sim_throughput.py --hands leap --tasks cap rotate --sizes 8192 --out bench.json
+
+Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
+sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone, physics env-steps/s,
+build seconds and the number of exploded worlds. ``--out`` appends the rows to a JSON list (atomic write).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+
+import torch
+
+
+def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int) -> dict:
+    """Build one env and time ``steps`` control steps after ``warmup`` (graph capture happens in warm-up)."""
+    import warp as wp
+    from dexmani_warp.tasks import make_env
+
+    t0 = time.perf_counter()
+    env = make_env(task, hand, n, device)
+    build = time.perf_counter() - t0
+    gen = torch.Generator(device=device).manual_seed(0)
+    acts = [torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
+    for k in range(warmup):
+        env.step(acts[k % 8])
+    env.pop_episode_stats()
+    wp.synchronize()
+    t = time.perf_counter()
+    for k in range(steps):
+        env.step(acts[k % 8])
+    wp.synchronize()
+    full = time.perf_counter() - t
+    t = time.perf_counter()
+    for _ in range(steps):
+        env.simulate()
+    wp.synchronize()
+    phys = time.perf_counter() - t
+    stats = env.pop_episode_stats()
+    sub = env.cfg.sim.substeps
+    return {
+        "hand": hand,
+        "task": task,
+        "num_envs": n,
+        "dt": env.cfg.sim.dt,
+        "substeps": sub,
+        "control_steps_per_s": n * steps / full,
+        "physics_only_control_steps_per_s": n * steps / phys,
+        "physics_env_steps_per_s": n * steps * sub / phys,
+        "ms_per_control_step": 1e3 * full / steps,
+        "build_s": build,
+        "exploded": int(stats["exploded"]),
+    }
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="tiny CPU run (N=2, LEAP, cap, few steps)")
+    p.add_argument("--hands", nargs="+", default=None, help="hands on Unscrew Cap (default: all four)")
+    p.add_argument("--tasks", nargs="+", default=None, help="tasks on LEAP (default: cap rotate faucet)")
+    p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
+    p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
+    p.add_argument("--device", default=None, help="default: cuda when available")
+    p.add_argument("--out", default=None, help="append the rows to this JSON file")
+    a = p.parse_args(argv)
+    torch.set_num_threads(1)
+    import warp as wp
+
+    wp.config.quiet = True
+    device = a.device or ("cuda" if torch.cuda.is_available() else "cpu")
+    if a.quick:
+        hands, tasks, sizes, steps, warm = (
+            a.hands or ["leap"],
+            a.tasks or ["cap"],
+            a.sizes or [2],
+            a.steps or 3,
+            2,
+        )
+    else:
+        hands = a.hands or ["leap", "allegro", "shadow", "xhand"]
+        tasks = a.tasks or ["cap", "rotate", "faucet"]
+        sizes, steps, warm = a.sizes or [1024, 4096, 8192], a.steps or 50, 5
+    name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU (Warp cpu device)"
+    print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions")
+    combos = [(h, "cap") for h in hands] + [("leap", t) for t in tasks if t != "cap" or "leap" not in hands]
+    print(
+        "| hand | task | N | control env-steps/s | physics-only control/s | physics env-steps/s "
+        "| ms/step | build s |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    rows = []
+    for hand, task in combos:
+        for n in sizes:
+            r = measure(task, hand, n, device, steps, warm)
+            rows.append({**r, "device": name})
+            print(
+                f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
+                f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
+                f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} |",
+                flush=True,
+            )
+    if a.out:
+        old = json.load(open(a.out)) if os.path.exists(a.out) else []
+        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(a.out)), suffix=".tmp")
+        with os.fdopen(fd, "w") as f:
+            json.dump(old + rows, f, indent=1)
+        os.replace(tmp, a.out)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,394 @@
+"""DexRotationEnv: N Newton worlds (one hand, one object each) as an rsl_rl ``VecEnv`` (rsl-rl-lib 5.5.1).
+
+Per control step (20 Hz): actions -> joint targets (zero-copy into ``control.joint_target_q``) -> the
+captured substep loop (collide + SolverMuJoCo step, then SensorContact, fingertip Jacobians) -> torch
+observations, reward, dones -> masked reset of the worlds that ended. No host sync in the step.
+Subclasses (one module per task) provide the objects, the task angle, the reward and the failure test.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+
+import newton
+import numpy as np
+import torch
+import warp as wp
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from .cfg import TaskCfg
+from .scene import Scene
+from .sensing import FingertipForces, FingertipKinematics
+
+
+class DexRotationEnv(VecEnv):
+    """Shared base of the three rotation tasks; see docs/tasks.md for the observation layout."""
+
+    def __init__(self, cfg: TaskCfg):
+        from dexmani_warp.manipulability import contact_manipulability
+        from dexmani_warp.tactile import robot_tactile_binary
+
+        self._manip, self._tactile_fn = contact_manipulability, robot_tactile_binary
+        self.cfg = cfg
+        self.num_envs = n = cfg.num_envs
+        self.device = cfg.device
+        self.max_episode_length = cfg.episode_length
+        self.scene: Scene = self._build_scene()
+        sc, self.model, self.hand = self.scene, self.scene.model, self.scene.spec
+        self.num_actions = d = self.hand.num_dofs
+        sim = cfg.sim
+        self._substeps = sim.substeps
+        self.solver = newton.solvers.SolverMuJoCo(
+            self.model,
+            use_mujoco_contacts=False,
+            solver="newton",
+            integrator=sim.integrator,
+            cone=sim.cone,
+            impratio=sim.impratio,
+            iterations=sim.iterations,
+            ls_iterations=sim.ls_iterations,
+            njmax=sim.njmax,
+            nconmax=sim.nconmax,
+        )
+        _quiet_linesearch(self.solver)
+        self._s0, self._s1, self.control = self.model.state(), self.model.state(), self.model.control()
+        newton.eval_fk(self.model, self.model.joint_q, self.model.joint_qd, self._s0)
+        self._pipe = newton.CollisionPipeline(self.model, soft_contact_max=0)
+        self._contacts = self._pipe.contacts()
+        self.forces = FingertipForces(
+            self.model, self.solver, self._contacts, sc.tactile_body, sc.object_body
+        )
+        offsets = np.array([o or (0.0, 0.0, 0.0) for o in self.hand.fingertip_offsets], dtype=np.float32)
+        self.kin = FingertipKinematics(self.model, sc.tip_body, offsets, sc.hand_art, sc.wrist_pose, d)
+
+        # zero-copy torch views (the current state always lives in self._s0: even substep count)
+        t = self._t = wp.to_torch
+        self._q = t(self._s0.joint_q).view(n, sc.coords_per_world)
+        self._qd = t(self._s0.joint_qd).view(n, sc.dofs_per_world)
+        self._tgt = t(self.control.joint_target_q).view(n, sc.coords_per_world)
+        bodies = self.model.body_count // n
+        self._body_q = t(self._s0.body_q).view(n, bodies, 7)
+        self._body_qd = t(self._s0.body_qd).view(n, bodies, 6)
+        self._obj_local = int(sc.object_body[0]) % bodies
+        self._hc, self._hd = sc.hand_coord, sc.hand_dof
+        dev = self.device
+        f32 = {"dtype": torch.float32, "device": dev}
+        self._lo = torch.tensor(self.hand.joint_lower, **f32)
+        self._hi = torch.tensor(self.hand.joint_upper, **f32)
+        self._q0 = torch.tensor(self.hand.default_q, **f32)
+        self.active = torch.tensor(self.hand.active_slots, dtype=torch.bool, device=dev)
+        names = list(self.hand.joint_names)
+        mim = [
+            (names.index(f), names.index(ld), o, k)
+            for f, (ld, o, k) in self.hand.mimic.items()
+            if f in names and ld in names
+        ]  # coupled joints: follower target = offset + k * leader target
+        self._mimic = [torch.tensor([m[i] for m in mim], device=dev) for i in range(4)] if mim else None
+        wrist = torch.tensor(sc.wrist_pose, **f32)
+        self.wrist_pos, self.wrist_quat = wrist[:, :3], wrist[:, 3:]
+        axis_w = torch.tensor([0.0, 0.0, 1.0], **f32).expand(n, 3)
+        self.task_axis = quat_rotate_inv(self.wrist_quat, axis_w)  # [N,3] wrist frame
+        self.ref_point_body = torch.tensor(sc.ref_point, **f32)  # [N,3] m, object body frame
+        self.tip_target_body = torch.tensor(sc.tip_target, **f32)  # [N,5,3] m, object body frame
+        self._oc, self._od = sc.obj_coord, sc.obj_dof
+        self.world_object = torch.tensor(sc.world_object, dtype=torch.long, device=dev)
+        self.art_per_world = self.model.articulation_count // n
+        self._art_mask = torch.zeros(self.model.articulation_count, dtype=torch.bool, device=dev)
+        self._warm = t(self.solver.mjw_data.qacc_warmstart) if hasattr(self.solver, "mjw_data") else None
+
+        # buffers
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.last_action = torch.zeros(n, d, **f32)
+        self._q_tar = self._q0.expand(n, d).clone()
+        self.theta = torch.zeros(n, **f32)  # task angle since reset [rad], unwrapped
+        self.theta_dot = torch.zeros(n, **f32)  # [rad/s]
+        self.theta_max = torch.zeros(n, **f32)  # largest task angle of the running episode [rad]
+        self.last_success = torch.zeros(n, dtype=torch.bool, device=dev)  # last episode's outcome per world
+        self.last_episode_angle = torch.zeros(n, **f32)  # theta_max of each world's last episode [rad]
+        self.tactile = torch.zeros(n, 5, dtype=torch.bool, device=dev)
+        self.contact = torch.zeros(n, 5, dtype=torch.bool, device=dev)  # noise-free contact (reward gating)
+        self.m_t = torch.zeros(n, 6, **f32)
+        self._gen = torch.Generator(device=dev).manual_seed(cfg.seed)
+        self._step_ctr = torch.zeros(1, dtype=torch.int32, device=dev)
+        self.stats = {k: torch.zeros((), **f32) for k in ("episodes", "successes", "angle", "exploded")}
+        self._graph = None
+        self._init_task()
+        with self._stream():
+            self._reset_worlds(torch.ones(n, dtype=torch.bool, device=dev))
+
+    # ---- task hooks -------------------------------------------------------------------------------------
+    def _build_scene(self) -> Scene:
+        raise NotImplementedError
+
+    def _init_task(self) -> None:
+        """Allocate task buffers (called before the first reset)."""
+
+    def _reset_object(self, mask: torch.Tensor) -> None:
+        raise NotImplementedError
+
+    def _update_task_state(self, reset: torch.Tensor | None) -> None:
+        """Refresh ``theta``, ``theta_dot`` (and task extras); ``reset`` marks worlds that just reset."""
+        raise NotImplementedError
+
+    def _reward(self, action: torch.Tensor, success: torch.Tensor) -> tuple[torch.Tensor, dict]:
+        raise NotImplementedError
+
+    def _failed(self) -> torch.Tensor:
+        return torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+
+    def _object_obs(self) -> torch.Tensor:
+        """Privileged object state for the critic [N, k]."""
+        raise NotImplementedError
+
+    # ---- public views (refreshed every control step) -----------------------------------------------------
+    @property
+    def state(self) -> newton.State:
+        return self._s0
+
+    @property
+    def joint_q(self) -> torch.Tensor:
+        """[N, D] rad, hand joints (view)."""
+        return self._q[:, self._hc : self._hc + self.num_actions]
+
+    @property
+    def joint_qd(self) -> torch.Tensor:
+        """[N, D] rad/s, hand joints (view)."""
+        return self._qd[:, self._hd : self._hd + self.num_actions]
+
+    @property
+    def fingertip_pos(self) -> torch.Tensor:
+        """[N, 5, 3] m, wrist frame (zeros in empty slots)."""
+        return self.kin.pos
+
+    @property
+    def fingertip_jac(self) -> torch.Tensor:
+        """[N, 5, 3, D] m/rad, wrist frame."""
+        return self.kin.jac
+
+    @property
+    def object_pose(self) -> torch.Tensor:
+        """[N, 7] world pose of the moving object body (p, quat xyzw)."""
+        return self._body_q[:, self._obj_local]
+
+    def fingertip_world(self) -> torch.Tensor:
+        """[N, 5, 3] m fingertip points in the world frame."""
+        return self.wrist_pos[:, None] + quat_rotate(self.wrist_quat[:, None].expand(-1, 5, 4), self.kin.pos)
+
+    def object_to_world(self, pts: torch.Tensor) -> torch.Tensor:
+        """Points [N, K, 3] in the object body frame -> world [N, K, 3] m."""
+        pose = self.object_pose
+        k = pts.shape[1]
+        return pose[:, None, :3] + quat_rotate(pose[:, None, 3:].expand(-1, k, 4), pts)
+
+    def action_to_target(self, a: torch.Tensor) -> torch.Tensor:
+        """Actions [N, D] in [-1, 1] -> joint targets [N, D] rad (linear onto the joint limits)."""
+        return self._lo + 0.5 * (a.clamp(-1.0, 1.0) + 1.0) * (self._hi - self._lo)
+
+    # ---- simulation -------------------------------------------------------------------------------------
+    def _physics(self) -> None:
+        for _ in range(self._substeps):
+            self._pipe.collide(self._s0, self._contacts)
+            self._s0.clear_forces()
+            self.solver.step(
+                self._s0,
+                self._s1,
+                self.control,
+                self._contacts,
+                self.cfg.sim.dt,
+                observables=self.forces.observables,
+            )
+            self._s0, self._s1 = self._s1, self._s0
+        self.forces.update_sensor(self._s0)
+        self.kin.update(self._s0)
+
+    def _stream(self):
+        """Run Warp work on torch's current CUDA stream (ordered with torch, no host sync); no-op on CPU."""
+        if not self.model.device.is_cuda:
+            return contextlib.nullcontext()
+        ts = torch.cuda.current_stream(self.device)
+        if getattr(self, "_ts", None) != ts.cuda_stream:  # wrap torch's stream once, not every step
+            self._ts, self._wp_stream = ts.cuda_stream, wp.stream_from_torch(ts)
+        return wp.ScopedStream(self._wp_stream)
+
+    def _simulate(self) -> None:
+        """One control step of physics + sensing; from the second call on, a replay of the captured graph."""
+        if not self.cfg.sim.use_graph:
+            self._physics()
+        elif self._graph is None:
+            self._physics()  # eager first step: loads every kernel module and warms solver buffers
+            dev = self.model.device
+            # CUDA: capture on a side stream (torch's legacy default stream cannot capture); ScopedCapture
+            # does not redirect launches, so the side stream is also made current (it waits on torch's first)
+            side = wp.Stream(dev) if dev.is_cuda else None
+            scope = wp.ScopedStream(side, sync_enter=True) if side is not None else contextlib.nullcontext()
+            with scope, wp.ScopedCapture(device=dev, stream=side) as cap:
+                self._physics()  # recorded, not executed
+            self._graph = cap.graph
+        else:
+            dev = self.model.device
+            wp.capture_launch(self._graph, stream=wp.get_stream(dev) if dev.is_cuda else None)
+
+    def _sense(self) -> None:
+        """Tactile (noisy, policy) and contact (noise-free), then m_t from the fingertip kinematics."""
+        fn = self.forces.refresh()
+        o = self.cfg.obs
+        self.contact = (fn > o.tactile_threshold) & self.active
+        noise = o.tactile_noise if o.enable_noise else 0.0
+        tac = self._tactile_fn(
+            fn,
+            threshold=o.tactile_threshold,
+            noise_std=noise,
+            seed=self.cfg.seed,
+            step=self._step_ctr,
+            validate=False,
+        )
+        self.tactile = tac & self.active
+        self.m_t = self._manip(self.kin.pos, self.kin.jac, self.tactile, validate=False)[1]
+
+    def simulate(self) -> None:
+        """Advance the physics (and sensing) by one control step with the current targets (benchmarks)."""
+        with self._stream():
+            self._simulate()
+
+    # ---- VecEnv -----------------------------------------------------------------------------------------
+    def step(self, actions: torch.Tensor):
+        with self._stream():
+            return self._step(actions)
+
+    def _step(self, actions: torch.Tensor):
+        a = torch.nan_to_num(actions.to(self.device), 0.0).clamp(-1.0, 1.0)
+        ema = self.cfg.action_ema
+        self._q_tar = ema * self.action_to_target(a) + (1.0 - ema) * self._q_tar
+        if self._mimic is not None:
+            f, ld, off, k = self._mimic
+            self._q_tar[:, f] = off + k * self._q_tar[:, ld]
+        self._tgt[:, self._hc : self._hc + self.num_actions] = self._q_tar
+        self._simulate()
+        self._step_ctr += 1
+        self._sense()
+        self._update_task_state(None)
+        exploded = ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
+        exploded |= self._qd.abs().amax(-1) > self.cfg.sim.explode_speed
+        self.theta_max = torch.maximum(self.theta_max, self.theta)
+        success = (self.theta >= self.cfg.success_angle) & ~exploded
+        rew, terms = self._reward(a, success)
+        rew = torch.where(exploded, torch.zeros_like(rew), torch.nan_to_num(rew, 0.0, 0.0, 0.0))
+        terminated = success | self._failed() | exploded
+        self.episode_length_buf += 1
+        time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated
+        dones = terminated | time_outs
+        d = dones.float()
+        self.stats["episodes"] += d.sum()
+        self.stats["successes"] += (success.float() * d).sum()
+        self.stats["angle"] += (torch.nan_to_num(self.theta_max) * d).sum()
+        self.stats["exploded"] += exploded.float().sum()
+        self.last_success = torch.where(dones, success, self.last_success)
+        self.last_episode_angle = torch.where(
+            dones, torch.nan_to_num(self.theta_max), self.last_episode_angle
+        )
+        log = {f"/reward/{k}": v.mean() for k, v in terms.items()}
+        log.update(
+            {
+                "/task/theta": self.theta.mean(),
+                "/task/contacts": self.contact.float().sum(-1).mean(),
+                "/task/successes": success.float().sum(),  # success events per step
+                "/task/exploded": exploded.float().sum(),
+            }
+        )
+        self.last_action = a
+        self._reset_worlds(dones)
+        return self.get_observations(), rew, dones.long(), {"time_outs": time_outs, "log": log}
+
+    def _reset_worlds(self, mask: torch.Tensor) -> None:
+        """Masked reset (no host sync): worlds where ``mask`` get a randomized hand pose and object state."""
+        n, d = self.num_envs, self.num_actions
+        m = mask[:, None]
+        u = torch.rand(n, d, generator=self._gen, device=self.device) * 2.0 - 1.0
+        q_new = torch.clamp(self._q0 + self.cfg.reset.joint_noise * u, self._lo, self._hi)
+        hq = self._q[:, self._hc : self._hc + d]
+        hq.copy_(torch.where(m, q_new, hq))
+        hqd = self._qd[:, self._hd : self._hd + d]
+        hqd.copy_(torch.where(m, torch.zeros_like(hqd), hqd))
+        self._q_tar = torch.where(m, q_new, self._q_tar)
+        self._tgt[:, self._hc : self._hc + d] = self._q_tar
+        self._reset_object(mask)
+        # a world that exploded may hold NaN anywhere: clear its whole state
+        bad = mask & ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
+        self._q.copy_(torch.where(bad[:, None], torch.zeros_like(self._q), self._q))
+        self._qd.copy_(torch.where(mask[:, None], torch.zeros_like(self._qd), self._qd))
+        if self._warm is not None:
+            self._warm.copy_(torch.where(mask[:, None], torch.zeros_like(self._warm), self._warm))
+        self._art_mask.copy_(mask.repeat_interleave(self.art_per_world))
+        newton.eval_fk(
+            self.model,
+            self._s0.joint_q,
+            self._s0.joint_qd,
+            self._s0,
+            mask=wp.from_torch(self._art_mask, dtype=wp.bool),
+        )
+        self.kin.update(self._s0)
+        self.forces.normal.masked_fill_(m, 0.0)
+        self.episode_length_buf.masked_fill_(mask, 0)
+        self.last_action = torch.where(m, torch.zeros_like(self.last_action), self.last_action)
+        self.theta_max.masked_fill_(mask, 0.0)
+        self._update_task_state(mask)
+        self.tactile = self.tactile & ~m
+        self.contact = self.contact & ~m
+        self.m_t = self._manip(self.kin.pos, self.kin.jac, self.tactile, validate=False)[1]
+
+    def get_observations(self) -> TensorDict:
+        o = self.cfg.obs
+        q, qd = self.joint_q, self.joint_qd
+        qn, qdn = q, qd
+        if o.enable_noise:
+            qn = q + o.joint_pos_noise * torch.randn(q.shape, generator=self._gen, device=self.device)
+            qdn = qd + o.joint_vel_noise * torch.randn(qd.shape, generator=self._gen, device=self.device)
+        tips = self.kin.pos.reshape(self.num_envs, 15)
+        common = [self.last_action, tips, self.m_t, self.task_axis]
+        policy = torch.cat([qn, qdn, self.tactile.float(), *common], -1)
+        critic = torch.cat(
+            [q, qd, self.contact.float(), *common, self._object_obs(), self.forces.normal.clamp(max=20.0)], -1
+        )
+        # insurance for long runs: a non-finite entry would abort rsl_rl's NaN check for all worlds
+        policy, critic = (torch.nan_to_num(x, 0.0, 1e4, -1e4) for x in (policy, critic))
+        return TensorDict(
+            {"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device
+        )
+
+    def pop_episode_stats(self) -> dict[str, float]:
+        """Finished-episode totals since the last call (one host sync), then zero them."""
+        out = {k: float(v) for k, v in self.stats.items()}
+        for v in self.stats.values():
+            v.zero_()
+        return out
+
+
+def _quiet_linesearch(solver) -> None:
+    """Drop mujoco_warp's per-world device printf when the line search hits ``ls_iterations`` (normal at 10
+    iterations; with thousands of worlds it floods stdout every substep). Other overflow warnings stay."""
+    opt = getattr(getattr(solver, "mjw_model", None), "opt", None)
+    if opt is not None:
+        from mujoco_warp import OverflowType
+
+        opt.warn_overflow = int(opt.warn_overflow) & ~int(OverflowType.LS_ITERATIONS)
+
+
+def quat_rotate_inv(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate v [...,3] by the inverse of unit quaternions q [...,4] (x, y, z, w)."""
+    u, w = -q[..., :3], q[..., 3:]
+    t = 2.0 * torch.cross(u, v, dim=-1)
+    return v + w * t + torch.cross(u, t, dim=-1)
+
+
+def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
+    """Rotate v [...,3] by unit quaternions q [...,4] (x, y, z, w)."""
+    u, w = q[..., :3], q[..., 3:]
+    t = 2.0 * torch.cross(u, v, dim=-1)
+    return v + w * t + torch.cross(u, t, dim=-1)
+
+
+def wrap_angle(x: torch.Tensor) -> torch.Tensor:
+    """Wrap to (-π, π]."""
+    return torch.remainder(x + math.pi, 2.0 * math.pi) - math.pi

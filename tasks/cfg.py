@@ -1,0 +1,129 @@
+"""Typed configuration of the rotation task environments (simulation, observations, rewards, task)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass
+class SimCfg:
+    """Physics settings (SolverMuJoCo / mujoco_warp, Newton collision); docs/tasks.md has the dt check."""
+
+    dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps per 20 Hz control step
+    control_hz: float = 20.0  # policy rate [Hz]
+    iterations: int = 20  # MuJoCo solver iterations
+    ls_iterations: int = 10  # MuJoCo line-search iterations
+    cone: str = "elliptic"
+    impratio: float = 10.0
+    integrator: str = "implicitfast"
+    njmax: int = 200  # constraint rows per world
+    nconmax: int = 100  # contact points per world
+    contact_gap: float = 0.01  # collision gap [m] (Newton default 0.1 m is far too large)
+    friction: float = 1.0  # shape friction coefficient of hand and object
+    use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
+    explode_speed: float = 100.0  # |qd| above this [rad/s or m/s] marks a world as exploded
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step (must be a positive even integer)."""
+        n = round(1.0 / (self.control_hz * self.dt))
+        if n < 1 or n % 2 or abs(n * self.dt * self.control_hz - 1.0) > 1e-6:
+            raise ValueError(
+                f"SimCfg.dt={self.dt} and control_hz={self.control_hz} must give an even integer number of "
+                f"substeps, got {1.0 / (self.control_hz * self.dt):.3f}"
+            )
+        return n
+
+
+@dataclass
+class ObsCfg:
+    """Observation noise (supplement, domain randomization table) and tactile binarization."""
+
+    joint_pos_noise: float = 0.05  # std [rad], per observation
+    joint_vel_noise: float = 0.05  # std [rad/s], per observation
+    tactile_noise: float = 0.1  # std [N] added to the fingertip normal force before the threshold
+    tactile_threshold: float = 0.01  # [N]
+    enable_noise: bool = True
+
+
+@dataclass
+class ResetCfg:
+    """Per-episode randomization of the initial state."""
+
+    joint_noise: float = 0.15  # U(-a, a) [rad] added to the hand's default pose (clipped to limits)
+    object_angle_range: float = math.pi  # U(-a, a) [rad] initial cap / handle / object yaw
+    object_xy_noise: float = 0.005  # U(-a, a) [m] initial object position (Rotate Object only)
+
+
+@dataclass
+class CapRewardCfg:
+    """Unscrew Cap / Turn Faucet reward weights (supplement Table: λ1..λ4).
+
+    The distance targets come from the object manifest (cap: 2 cm below the cap top; faucet: per finger).
+    """
+
+    w_pos: float = 0.5  # λ1 · min(θ, pos_clip)
+    pos_clip: float = 7.0  # [rad]
+    w_vel: float = 1.0  # λ2 · clamp(θ̇, ±vel_clip)
+    vel_clip: float = 10.0  # [rad/s]
+    w_dist: float = 0.5  # λ3 · exp(-dist_scale · d)
+    dist_scale: float = 10.0  # [1/m]
+    w_success: float = 1.0  # λ4 · success_bonus
+    success_bonus: float = 5.0
+    touch_gate: bool = True  # no forward-velocity reward without fingertip contact (cap on, faucet off)
+
+
+@dataclass
+class RotateRewardCfg:
+    """Rotate Object reward weights (supplement: λ1 = [0.25, -10], λ2 = 1, λ3 = -2e-4, λ4 = 1, r_b = 250)."""
+
+    w_tip_height: float = 0.25  # · exp(-dist_scale · d1), d1 = Σ |z_tip - z_obj|
+    dist_scale: float = 10.0
+    w_drift: float = -10.0  # · d2, planar distance to the initial position [m]
+    w_pose: float = 1.0  # · 1 / (|θ_goal - θ| + tilt + 0.1)
+    w_action: float = -2e-4  # · ||a||_2
+    w_vel: float = 1.0  # · clamp(ω_axis, ±vel_clip)
+    vel_clip: float = 10.0
+    success_bonus: float = 250.0
+    max_tilt: float = math.radians(45.0)  # toppling ends the episode
+    max_drift: float = 0.05  # [m] drift ends the episode
+
+
+@dataclass
+class TaskCfg:
+    """One task on one hand. ``make_env`` fills the task-specific defaults (episode length, rewards)."""
+
+    task: str = "cap"  # cap | rotate | faucet
+    hand: str = "leap"  # leap | allegro | shadow | xhand | path to a hand USD
+    num_envs: int = 2
+    device: str = "cpu"
+    split: str = "seen"  # seen | unseen | all
+    objects: tuple[str, ...] = ()  # restrict to these object names (empty = whole split)
+    objects_root: str = ""  # objects folder holding <task>/<split>/manifest.json ("" = assets_usd/objects)
+    episode_length: int = 500  # control steps
+    success_angle: float = 2.0 * math.pi  # [rad] about the task axis, unwrapped
+    palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object
+    action_ema: float = 1.0  # target smoothing: q_tar = ema·new + (1-ema)·old (1 = none)
+    seed: int = 0
+    sim: SimCfg = field(default_factory=SimCfg)
+    obs: ObsCfg = field(default_factory=ObsCfg)
+    reset: ResetCfg = field(default_factory=ResetCfg)
+    reward: CapRewardCfg | RotateRewardCfg = field(default_factory=CapRewardCfg)
+
+    def __post_init__(self) -> None:
+        if self.task not in ("cap", "rotate", "faucet"):
+            raise ValueError(f"TaskCfg.task: expected cap | rotate | faucet, got {self.task!r}")
+        if self.split not in ("seen", "unseen", "all"):
+            raise ValueError(f"TaskCfg.split: expected seen | unseen | all, got {self.split!r}")
+        for name in ("num_envs", "episode_length"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"TaskCfg.{name}: must be >= 1, got {getattr(self, name)}")
+        if not 0.0 < self.action_ema <= 1.0:
+            raise ValueError(f"TaskCfg.action_ema: must be in (0, 1], got {self.action_ema}")
+        want = RotateRewardCfg if self.task == "rotate" else CapRewardCfg
+        if not isinstance(self.reward, want):
+            raise ValueError(
+                f"TaskCfg.reward: task {self.task!r} needs {want.__name__}, got {type(self.reward).__name__}"
+            )
+        self.sim.substeps  # noqa: B018 - validates dt against the control rate

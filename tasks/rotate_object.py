@@ -1,0 +1,110 @@
+"""Rotate Object: turn a free object standing on the table by 2π about the vertical (supplement §4.1).
+
+The object has a FREE joint; its task angle is the unwrapped twist about world +z since reset (summed per
+control step). The episode ends on success, toppling (tilt > 45°), drift (> 5 cm) or after 600 steps.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .base import quat_rotate, wrap_angle
+from .cfg import RotateRewardCfg, TaskCfg
+from .rewards import rotate_reward
+from .unscrew_cap import RevoluteObjectEnv
+
+
+def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Hamilton product of (x, y, z, w) quaternions [..., 4]."""
+    ax, ay, az, aw = a.unbind(-1)
+    bx, by, bz, bw = b.unbind(-1)
+    return torch.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        -1,
+    )
+
+
+class RotateObjectEnv(RevoluteObjectEnv):
+    """Rotate Object; reuses the manifest/scene code of the revolute tasks, with a free-body task state."""
+
+    def _init_task(self) -> None:
+        n, dev = self.num_envs, self.device
+        rest = self._t(self.model.joint_q).view(n, -1)[:, self._oc : self._oc + 7].clone()
+        self._rest = rest  # [N,7] object pose at rest on the table (world)
+        self._start = rest.clone()  # pose at the last reset
+        self._yaw_prev = torch.zeros(n, device=dev)
+        self.tilt = torch.zeros(n, device=dev)
+        self.drift = torch.zeros(n, device=dev)
+        self._ez = torch.tensor([0.0, 0.0, 1.0], device=dev).expand(n, 3)
+
+    def _reset_object(self, mask: torch.Tensor) -> None:
+        n, r = self.num_envs, self.cfg.reset
+        u = torch.rand(n, 3, generator=self._gen, device=self.device) * 2.0 - 1.0
+        yaw = r.object_angle_range * u[:, 2]
+        qz = torch.stack(
+            [torch.zeros_like(yaw), torch.zeros_like(yaw), torch.sin(yaw / 2), torch.cos(yaw / 2)], -1
+        )
+        pose = self._rest.clone()
+        pose[:, :2] += r.object_xy_noise * u[:, :2]
+        pose[:, 3:] = quat_mul(qz, self._rest[:, 3:])
+        m = mask[:, None]
+        self._start = torch.where(m, pose, self._start)
+        obj_q = self._q[:, self._oc : self._oc + 7]
+        obj_q.copy_(torch.where(m, pose, obj_q))
+        obj_qd = self._qd[:, self._od : self._od + 6]
+        obj_qd.copy_(torch.where(m, torch.zeros_like(obj_qd), obj_qd))
+
+    def _update_task_state(self, reset: torch.Tensor | None) -> None:
+        pose = self.object_pose
+        q_rel = quat_mul(pose[:, 3:], self._inv(self._start[:, 3:]))
+        yaw = 2.0 * torch.atan2(q_rel[:, 2], q_rel[:, 3])
+        self.theta = self.theta + wrap_angle(yaw - self._yaw_prev)  # unwrapped: per-step increments < π
+        if reset is not None:
+            self.theta = torch.where(reset, torch.zeros_like(self.theta), self.theta)
+        self._yaw_prev = yaw
+        self.theta_dot = self._body_qd[:, self._obj_local, 5]
+        z = quat_rotate(quat_mul(pose[:, 3:], self._inv(self._rest[:, 3:])), self._ez)
+        self.tilt = torch.acos(z[:, 2].clamp(-1.0, 1.0))
+        self.drift = (pose[:, :2] - self._start[:, :2]).norm(dim=-1)
+
+    @staticmethod
+    def _inv(q: torch.Tensor) -> torch.Tensor:
+        return torch.cat([-q[..., :3], q[..., 3:]], -1)
+
+    def _failed(self) -> torch.Tensor:
+        c = self.cfg.reward
+        return (self.tilt > c.max_tilt) | (self.drift > c.max_drift)
+
+    def _reward(self, action: torch.Tensor, success: torch.Tensor):
+        obj_z = self.object_to_world(self.ref_point_body[:, None])[:, 0, 2]
+        return rotate_reward(
+            self.theta,
+            self.theta_dot,
+            self.fingertip_world()[..., 2],
+            obj_z,
+            self.active,
+            self.drift,
+            self.tilt,
+            action,
+            success,
+            self.cfg.success_angle,
+            self.cfg.reward,
+        )
+
+    def _object_obs(self) -> torch.Tensor:
+        base = super()._object_obs()
+        return torch.cat(
+            [base, self.tilt[:, None], self.drift[:, None], self._body_qd[:, self._obj_local]], -1
+        )
+
+
+def default_cfg(**kw) -> TaskCfg:
+    """TaskCfg of Rotate Object with the supplement's settings; keyword overrides go to TaskCfg."""
+    kw.setdefault("reward", RotateRewardCfg())
+    kw.setdefault("episode_length", 600)
+    return TaskCfg(task="rotate", **kw)

@@ -1,0 +1,188 @@
+"""Build the batched Newton model of a task: N worlds, each one hand above one object of the split.
+
+Worlds are grouped by object (contiguous blocks) and each group is one ``ModelBuilder.replicate`` of a
+template builder (object first, then the hand), so objects differ across worlds while every world has the
+same bodies/joints (what SolverMuJoCo's separate worlds need). The table is the global ground plane (z = 0).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import newton
+import numpy as np
+import warp as wp
+
+from .cfg import TaskCfg
+
+PALM_DOWN = wp.quat_from_axis_angle(
+    wp.vec3(1.0, 0.0, 0.0), np.pi
+)  # wrist +z -> world -z, wrist +x -> world +x
+
+
+@dataclass
+class Scene:
+    """The finalized model plus the per-world index tables the environment needs (numpy, global indices)."""
+
+    model: newton.Model
+    hands: list  # HandInstance of world 0 of each group (template indices)
+    spec: object  # HandSpec
+    object_names: list[str]  # one per group
+    world_object: np.ndarray  # [N] index into object_names
+    tip_body: np.ndarray  # [N,5] body index, -1 = empty slot
+    tactile_body: list[list[list[int]]]  # [N][5] body indices
+    object_body: np.ndarray  # [N]
+    hand_art: np.ndarray  # [N] articulation index of the hand
+    wrist_pose: np.ndarray  # [N,7] world pose of the wrist frame
+    objects: list  # ObjectInstance of each group (template indices)
+    ref_point: np.ndarray  # [N,3] m, object body frame (reward distance target)
+    tip_target: np.ndarray  # [N,5,3] m, object body frame (per-fingertip targets)
+    object_radius: np.ndarray  # [N] m
+    object_top: np.ndarray  # [N] m above the table
+    is_free: bool  # Rotate Object: FREE joint (7 coords) instead of a revolute angle
+    hand_coord: int  # first hand coordinate inside a world
+    hand_dof: int  # first hand DOF inside a world
+    obj_coord: int  # first object coordinate inside a world
+    obj_dof: int  # first object DOF inside a world
+    coords_per_world: int
+    dofs_per_world: int
+
+
+def meshify_primitives(builder: newton.ModelBuilder, shapes) -> None:
+    """Turn primitive colliders into convex meshes in place (same geometry, mass untouched).
+
+    SolverMuJoCo pads worlds with differing *mesh* counts but needs primitives to match one-to-one across
+    worlds, so heterogeneous objects (a knurled cap here, a smooth one there) must be meshes.
+    """
+    import trimesh
+    from newton._src.geometry.utils import compute_shape_radius
+
+    G = newton.GeoType
+    for i in shapes:
+        t, sc = builder.shape_type[i], builder.shape_scale[i]
+        if t == G.BOX:
+            m = trimesh.creation.box(extents=[2 * sc[0], 2 * sc[1], 2 * sc[2]])
+        elif t == G.CYLINDER:
+            m = trimesh.creation.cylinder(radius=sc[0], height=2 * sc[1], sections=24)
+        elif t == G.CAPSULE:
+            m = trimesh.creation.capsule(height=2 * sc[1], radius=sc[0], count=[6, 6])
+        elif t in (G.SPHERE, G.ELLIPSOID):
+            m = trimesh.creation.icosphere(subdivisions=1, radius=1.0)
+            m.apply_scale([sc[0]] * 3 if t == G.SPHERE else list(sc))
+        else:
+            continue
+        mesh = newton.Mesh(np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int32).reshape(-1))
+        builder.shape_type[i] = G.CONVEX_MESH
+        builder.shape_source[i] = mesh
+        builder.shape_scale[i] = (1.0, 1.0, 1.0)
+        builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
+
+
+def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
+    """Mean active fingertip point [3] m, wrist frame, at mid-range joints (= action 0); FK of the hand."""
+    b = newton.ModelBuilder()
+    inst = add_hand(b, spec, xform=wp.transform_identity())
+    q_mid = 0.5 * (np.asarray(spec.joint_lower) + np.asarray(spec.joint_upper))
+    for k, q in enumerate(q_mid):
+        b.joint_q[inst.coord_offset + k] = float(q)
+    m = b.finalize(device="cpu")
+    s = m.state()
+    newton.eval_fk(m, m.joint_q, m.joint_qd, s)
+    bq = s.body_q.numpy()
+    r2w = wp.transform(wp.vec3(*spec.root_to_wrist[:3]), wp.quat(*spec.root_to_wrist[3:]))
+    root = wp.transform(wp.vec3(*bq[inst.root_body, :3]), wp.quat(*bq[inst.root_body, 3:]))
+    w_inv = wp.transform_inverse(wp.transform_multiply(root, r2w))
+    pts = []
+    for s_, body in enumerate(inst.fingertip_body):
+        if body < 0:
+            continue
+        xb = wp.transform(wp.vec3(*bq[body, :3]), wp.quat(*bq[body, 3:]))
+        p = wp.transform_point(xb, wp.vec3(*(spec.fingertip_offsets[s_] or (0.0, 0.0, 0.0))))
+        pts.append(np.array(wp.transform_point(w_inv, p)))
+    return np.mean(pts, axis=0)
+
+
+def build_scene(cfg: TaskCfg, entries: list) -> Scene:
+    """Build the model: ``cfg.num_envs`` worlds, manifest entry ``entries[k]`` in one block of worlds."""
+    from dexmani_warp.hands import add_hand, load_hand
+    from dexmani_warp.objects.loader import add_object
+
+    spec = load_hand(cfg.hand)
+    tip_c = _mean_tip_in_wrist(spec, add_hand)
+    n, k = cfg.num_envs, len(entries)
+    if k == 0:
+        raise ValueError(f"task {cfg.task!r}: no objects in split {cfg.split!r}")
+    counts = np.bincount(np.arange(n) * k // n, minlength=k)
+    r2w = wp.transform(wp.vec3(*spec.root_to_wrist[:3]), wp.quat(*spec.root_to_wrist[3:]))
+    main = newton.ModelBuilder()
+    newton.solvers.SolverMuJoCo.register_custom_attributes(main)
+    main.default_shape_cfg.gap = cfg.sim.contact_gap
+    main.default_shape_cfg.mu = cfg.sim.friction
+    hands, placed, wrists, layouts = [], [], [], set()
+    for entry, count in zip(entries, counts):
+        if count == 0:
+            continue
+        t = newton.ModelBuilder()
+        newton.solvers.SolverMuJoCo.register_custom_attributes(t)
+        t.default_shape_cfg.gap = cfg.sim.contact_gap
+        t.default_shape_cfg.mu = cfg.sim.friction
+        obj = add_object(t, entry, wp.transform_identity())
+        meshify_primitives(t, obj.shapes)
+        # wrist palm down; at action 0 (mid-range joints) the mean fingertip sits on the object's axis at
+        # mid-height of the moving part, and the palm plane stays >= palm_clearance above the object's top
+        wx = entry.body_pos[0] - tip_c[0]
+        wy = entry.body_pos[1] + tip_c[1]  # wrist +y -> world -y
+        wz = max(entry.top_z + cfg.palm_clearance, entry.top_z - 0.5 * entry.height + tip_c[2])
+        wrist = wp.transform(wp.vec3(wx, wy, wz), PALM_DOWN)
+        root = wp.transform_multiply(wrist, wp.transform_inverse(r2w))
+        hands.append(add_hand(t, spec, xform=root))
+        placed.append(obj)
+        main.replicate(t, int(count))
+        wrists += [np.array(wrist, dtype=np.float32)] * int(count)
+        layouts.add(
+            (t.body_count, t.joint_coord_count, t.joint_dof_count, obj.joint_coord, hands[-1].coord_offset)
+        )
+        tmpl = t
+    if len(layouts) != 1:  # index tables below assume one world layout (also what SolverMuJoCo requires)
+        raise ValueError(
+            f"{cfg.task}/{cfg.split}: objects give different world layouts "
+            f"(bodies, coords, dofs, object coord, hand coord): {sorted(layouts)}"
+        )
+    main.add_ground_plane()
+    model = main.finalize(device=cfg.device)
+
+    bodies_pw = tmpl.body_count
+    base = np.arange(n) * bodies_pw
+    obj_of_world = np.repeat(np.arange(len(placed)), counts[counts > 0])
+    grp = [hands[i] for i in obj_of_world]
+    tip_body = np.array(
+        [[b + base[w] if b >= 0 else -1 for b in h.fingertip_body] for w, h in enumerate(grp)]
+    )
+    tactile = [[[b + base[w] for b in bodies] for bodies in h.tactile_body] for w, h in enumerate(grp)]
+    obj_body = np.array([o.body for o in placed])
+    arts_pw = model.articulation_count // n
+    h0 = hands[0]
+    return Scene(
+        model=model,
+        hands=hands,
+        spec=spec,
+        object_names=[e.name for e, c in zip(entries, counts) if c > 0],
+        world_object=obj_of_world,
+        tip_body=tip_body,
+        tactile_body=tactile,
+        object_body=obj_body[obj_of_world] + base,
+        hand_art=np.arange(n) * arts_pw + h0.articulation,
+        wrist_pose=np.stack(wrists),
+        objects=placed,
+        ref_point=np.array([placed[i].ref_point for i in obj_of_world], dtype=np.float32),
+        tip_target=np.array([placed[i].fingertip_targets for i in obj_of_world], dtype=np.float32),
+        object_radius=np.array([placed[i].radius for i in obj_of_world], dtype=np.float32),
+        object_top=np.array([placed[i].top_z for i in obj_of_world], dtype=np.float32),
+        is_free=placed[0].is_free,
+        hand_coord=h0.coord_offset,
+        hand_dof=h0.dof_offset,
+        obj_coord=placed[0].joint_coord,
+        obj_dof=placed[0].joint_dof,
+        coords_per_world=model.joint_coord_count // n,
+        dofs_per_world=model.joint_dof_count // n,
+    )

@@ -1,0 +1,87 @@
+"""Unscrew Cap: a bottle fixed to the table, the cap on a revolute joint about its axis (supplement §4.1).
+
+Success: the cap turned ≥ 2π counter-clockwise (seen from above) within 500 control steps. Reward
+``0.5 min(θ, 7) + clamp(θ̇, ±10) + 0.5 exp(-10 d) + 5·success``, with the velocity term zeroed while the
+cap turns forward without fingertip contact; d sums the fingertip distances to a point 2 cm below the cap.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from .base import DexRotationEnv
+from .cfg import CapRewardCfg, TaskCfg
+from .rewards import revolute_reward
+from .scene import Scene, build_scene
+
+
+class RevoluteObjectEnv(DexRotationEnv):
+    """Shared by Unscrew Cap and Turn Faucet: the object angle is one revolute joint coordinate."""
+
+    def _build_scene(self) -> Scene:
+        from dexmani_warp.objects.loader import load_manifest
+
+        splits = ("seen", "unseen") if self.cfg.split == "all" else (self.cfg.split,)
+        root = self.cfg.objects_root or None
+        entries = [e for s in splits for e in load_manifest(self.cfg.task, s, root)]
+        if self.cfg.objects:
+            known = {e.name for e in entries}
+            missing = sorted(set(self.cfg.objects) - known)
+            if missing:
+                raise ValueError(
+                    f"TaskCfg.objects: {missing} not in {self.cfg.task}/{self.cfg.split} ({sorted(known)})"
+                )
+            entries = [e for e in entries if e.name in self.cfg.objects]
+        return build_scene(self.cfg, entries)
+
+    def _init_task(self) -> None:
+        self._angle0 = torch.zeros(self.num_envs, device=self.device)
+        limited = [o.entry.joint and o.entry.joint.get("limit_deg") for o in self.scene.objects]
+        self._angle_range = 0.0 if any(limited) else self.cfg.reset.object_angle_range
+
+    def _reset_object(self, mask: torch.Tensor) -> None:
+        u = torch.rand(self.num_envs, generator=self._gen, device=self.device) * 2.0 - 1.0
+        a0 = self._angle_range * u
+        self._angle0 = torch.where(mask, a0, self._angle0)
+        self._q[:, self._oc] = torch.where(mask, a0, self._q[:, self._oc])
+        self._qd[:, self._od] = torch.where(mask, torch.zeros_like(a0), self._qd[:, self._od])
+
+    def _update_task_state(self, reset: torch.Tensor | None) -> None:
+        self.theta = self._q[:, self._oc] - self._angle0  # joint axis is oriented in the task turn sense
+        self.theta_dot = self._qd[:, self._od]
+
+    def _reward(self, action: torch.Tensor, success: torch.Tensor):
+        targets = self.object_to_world(self.tip_target_body)
+        return revolute_reward(
+            self.theta,
+            self.theta_dot,
+            self.fingertip_world(),
+            targets,
+            self.active,
+            self.contact.any(-1),
+            success,
+            self.cfg.reward,
+        )
+
+    def _object_obs(self) -> torch.Tensor:
+        th = self.theta
+        pose = self.object_pose
+        return torch.cat(
+            [
+                torch.stack([th, torch.sin(th), torch.cos(th), self.theta_dot], -1),
+                pose[:, :3] - self.wrist_pos,
+                pose[:, 3:],
+            ],
+            -1,
+        )
+
+
+class UnscrewCapEnv(RevoluteObjectEnv):
+    """Unscrew Cap (episode 500 steps, touch-gated cap velocity reward)."""
+
+
+def default_cfg(**kw) -> TaskCfg:
+    """TaskCfg of Unscrew Cap with the supplement's settings; keyword overrides go to TaskCfg."""
+    kw.setdefault("reward", CapRewardCfg(touch_gate=True))
+    kw.setdefault("episode_length", 500)
+    return TaskCfg(task="cap", **kw)

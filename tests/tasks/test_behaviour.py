@@ -1,0 +1,123 @@
+"""Success detection, masked resets, NaN recovery and fingertip Jacobians on LEAP (CPU, N = 2)."""
+
+import math
+
+import newton
+import torch
+from dexmani_warp.tasks.rotate_object import quat_mul
+
+
+def _zero(env):
+    return torch.zeros(env.num_envs, env.num_actions)
+
+
+def test_scripted_cap_turn_succeeds(env_factory):
+    env = env_factory("cap")
+    env.step(_zero(env))
+    env.pop_episode_stats()
+    ep_len = env.episode_length_buf.clone()
+    env._q[0, env._oc] = env._angle0[0] + 2 * math.pi + 0.05  # world 0: cap turned a full revolution
+    _, rew, dones, extras = env.step(_zero(env))
+    assert dones.tolist() == [1, 0] and not extras["time_outs"][0]
+    assert bool(env.last_success[0]) and env.last_episode_angle[0] >= 2 * math.pi
+    assert rew[0] > rew[1] + 4.0  # success bonus 5 (and min(θ,7) term)
+    assert env.episode_length_buf[0] == 0 and env.episode_length_buf[1] == ep_len[1] + 1
+    s = env.pop_episode_stats()
+    assert s["episodes"] == 1 and s["successes"] == 1
+
+
+def test_scripted_object_rotation_unwraps(env_factory):
+    env = env_factory("rotate")
+    env._reset_worlds(torch.ones(2, dtype=torch.bool))
+    start = env.object_pose[0].clone()
+    th0 = float(env.theta[0])
+    done = False
+    for k in range(1, 9):  # 8 x 45°: each step below π, so the unwrapped angle reaches 2π
+        yaw = k * math.pi / 4 + 0.02
+        q = torch.tensor([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+        pose = start.clone()
+        pose[3:] = quat_mul(q, env._start[0, 3:])
+        env._q[0, env._oc : env._oc + 7] = pose
+        env._qd[0, env._od : env._od + 6] = 0.0
+        newton.eval_fk(env.model, env.state.joint_q, env.state.joint_qd, env.state)
+        theta_before = float(env.theta[0])
+        _, _, dones, _ = env.step(_zero(env))
+        if dones[0]:
+            done = True
+            break
+    assert done and bool(env.last_success[0]), (th0, theta_before)
+    assert env.last_episode_angle[0] >= 2 * math.pi
+
+
+def test_reset_touches_only_ended_worlds(env_factory):
+    env = env_factory("cap")
+    for _ in range(3):
+        env.step(torch.rand(2, env.num_actions) * 2 - 1)
+    q, qd = env._q.clone(), env._qd.clone()
+    bq = env._body_q.clone()
+    ep = env.episode_length_buf.clone()
+    env._reset_worlds(torch.tensor([True, False]))
+    assert (
+        torch.equal(env._q[1], q[1]) and torch.equal(env._qd[1], qd[1]) and torch.equal(env._body_q[1], bq[1])
+    )
+    assert env.episode_length_buf[0] == 0 and env.episode_length_buf[1] == ep[1]
+    assert not torch.equal(env._q[0], q[0])
+    hand0 = env.joint_q[0]
+    assert bool(((hand0 >= env._lo - 1e-6) & (hand0 <= env._hi + 1e-6)).all())
+    assert float((hand0 - env._q0).abs().max()) <= env.cfg.reset.joint_noise + 1e-6
+    # through step(): a time-out of world 1 only
+    env.episode_length_buf[1] = env.max_episode_length - 1
+    before = env.episode_length_buf[0].item()
+    _, _, dones, extras = env.step(_zero(env))
+    assert dones.tolist() == [0, 1] and extras["time_outs"].tolist() == [False, True]
+    assert env.episode_length_buf.tolist() == [before + 1, 0]
+
+
+def test_exploded_world_is_reset_and_counted(env_factory):
+    env = env_factory("faucet")
+    env.step(_zero(env))
+    env.pop_episode_stats()
+    env._qd[1, env._hd] = float("nan")
+    obs, rew, dones, _ = env.step(_zero(env))
+    assert dones[1] == 1 and torch.isfinite(rew).all()
+    assert all(torch.isfinite(v).all() for v in obs.values())
+    assert env.pop_episode_stats()["exploded"] >= 1
+    obs, rew, _, _ = env.step(_zero(env))  # the world keeps running after the reset
+    assert torch.isfinite(env._q).all() and torch.isfinite(rew).all()
+
+
+def test_fingertip_jacobian_matches_finite_differences(env_factory):
+    env = env_factory("cap")
+    eps = 1e-3
+    p0 = env.fingertip_pos.clone()
+    J = env.fingertip_jac.clone()
+    q = env.joint_q.clone()
+    active = env.active
+    err = 0.0
+    for k in range(env.num_actions):
+        env.joint_q.copy_(q)
+        env.joint_q[:, k] += eps
+        newton.eval_fk(env.model, env.state.joint_q, env.state.joint_qd, env.state)
+        env.kin.update(env.state)
+        fd = (env.fingertip_pos - p0) / eps
+        err = max(err, float((fd[:, active] - J[:, active, :, k]).abs().max()))
+    env.joint_q.copy_(q)
+    newton.eval_fk(env.model, env.state.joint_q, env.state.joint_qd, env.state)
+    env.kin.update(env.state)
+    assert float(J.abs().max()) > 0.01
+    assert err < 2e-3, err
+
+
+def test_captured_graph_matches_plain_loop(env_factory):
+    from dexmani_warp.tasks import SimCfg
+
+    graph = env_factory("cap", seed=5)
+    plain = env_factory("cap", seed=5, sim=SimCfg(use_graph=False))
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(4):
+        a = torch.rand(2, graph.num_actions, generator=gen) * 2 - 1
+        graph.step(a)
+        plain.step(a)
+    assert torch.allclose(graph._q, plain._q, atol=1e-5), (graph._q - plain._q).abs().max()
+    assert torch.allclose(graph.fingertip_jac, plain.fingertip_jac, atol=1e-5)
+    assert torch.equal(graph.forces.normal > 0, plain.forces.normal > 0)

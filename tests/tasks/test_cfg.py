@@ -1,0 +1,49 @@
+"""Bad task configuration fails early with an error naming the field and value."""
+
+import pytest
+from dexmani_warp.tasks import SimCfg, task_cfg
+
+from dexmani_warp.rl.ppo import ppo_preset
+
+
+@pytest.mark.parametrize(
+    ("kw", "msg"),
+    [
+        ({"split": "train"}, "TaskCfg.split"),
+        ({"num_envs": 0}, "TaskCfg.num_envs"),
+        ({"sim": SimCfg(dt=1 / 250)}, "SimCfg.dt"),
+        ({"bogus": 1}, "bogus"),
+    ],
+)
+def test_task_cfg_errors(kw, msg):
+    with pytest.raises(ValueError, match=msg):
+        task_cfg("cap", **kw)
+
+
+def test_task_defaults_follow_the_supplement():
+    assert task_cfg("cap").episode_length == 500 and task_cfg("cap").reward.touch_gate
+    assert task_cfg("faucet").episode_length == 500 and not task_cfg("faucet").reward.touch_gate
+    rot = task_cfg("rotate")
+    assert rot.episode_length == 600 and rot.reward.success_bonus == 250.0
+    assert task_cfg("cap").sim.substeps == 12
+    with pytest.raises(ValueError, match="task"):
+        task_cfg("cup")
+
+
+def test_ppo_presets():
+    p = ppo_preset("paper").to_runner_cfg()
+    a = p["algorithm"]
+    assert p["num_steps_per_env"] == 32 and ppo_preset("paper").num_envs == 200
+    assert (a["num_mini_batches"], a["num_learning_epochs"], a["learning_rate"]) == (4, 10, 3e-4)
+    assert (a["gamma"], a["lam"], a["clip_param"], a["desired_kl"], a["entropy_coef"]) == (
+        0.96,
+        0.95,
+        0.2,
+        0.016,
+        0,
+    )
+    assert p["actor"]["hidden_dims"] == [1024, 1024, 512] and p["actor"]["activation"] == "elu"
+    assert p["actor"]["distribution_cfg"]["init_std"] == 0.8
+    assert ppo_preset("throughput").num_envs >= 4096
+    with pytest.raises(ValueError, match="preset"):
+        ppo_preset("fast")
