@@ -5,6 +5,10 @@
     python train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani \\
         --resume --max-minutes 9
 
+Several GPUs (one process each; --batch-size is the global batch, split over the G ranks; docs/prior.md):
+
+    torchrun --nproc_per_node=4 train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani
+
 Held-out objects (``--val-objects``, default: the highest ~20% of object ids) are used for evaluation only.
 Writes ``ckpt.pt``, ``frozen.pt`` (what RL loads), ``metrics.json`` and ``tb/`` under ``--out``.
 """
@@ -18,9 +22,11 @@ import time
 from pathlib import Path
 
 import torch
+import torch.distributed as dist
 
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
+from dexmani_warp.prior.distributed import DistInfo, init_distributed, main_first
 from dexmani_warp.prior.export import default_prior_path
 from dexmani_warp.prior.trainer import RunSettings, Trainer
 
@@ -47,12 +53,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue the run in --out")
     p.add_argument("--max-minutes", type=float, default=None, help="stop cleanly after this wall time")
     p.add_argument("--epochs", type=int, default=None)
-    p.add_argument("--batch-size", type=int, default=None)
+    p.add_argument("--batch-size", type=int, default=None, help="global batch (split over torchrun ranks)")
     p.add_argument("--lr", type=float, default=None)
     p.add_argument("--image-size", type=int, default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--val-objects", type=str, default=None, help="comma-separated held-out object ids")
-    p.add_argument("--device", default="auto", help="auto | cpu | cuda | cuda:N")
+    p.add_argument("--device", default="auto", help="auto | cpu | cuda | cuda:N (torchrun: cuda:LOCAL_RANK)")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--eval-batches", type=int, default=8, help="validation batches per epoch (0 = all)")
     p.add_argument(
@@ -64,7 +70,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
-def build_data(args, cfg):
+def build_data(args, cfg, say=print):
     """(train, held-out) datasets: recordings split by object, or synthetic windows."""
     if args.synthetic:
         from dexmani_warp.prior.synthetic import SyntheticWindows
@@ -79,7 +85,7 @@ def build_data(args, cfg):
         train_ids, val_ids = split_objects(object_ids(args.data), held)
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"--data {args.data}: {e}") from None
-    print(f"objects: train {train_ids}, held-out {val_ids or 'none'}")
+    say(f"objects: train {train_ids}, held-out {val_ids or 'none'}")
     train = window_dataset(args.data, cfg, train_ids)
     return train, (window_dataset(args.data, cfg, val_ids) if val_ids else None)
 
@@ -101,7 +107,19 @@ def main(argv=None) -> int:
     if bad or not variants:
         raise SystemExit(f"--variant: {bad or args.variant!r} not in {VARIANTS}")
     torch.set_num_threads(args.threads)
-    device = ("cuda" if torch.cuda.is_available() else "cpu") if args.device == "auto" else args.device
+    info = DistInfo.from_env()  # torchrun's RANK / LOCAL_RANK / WORLD_SIZE (one process: 0 / 0 / 1)
+    device = info.device(args.device)
+    joined = info.is_distributed and not dist.is_initialized()
+    init_distributed(info, device)
+    try:
+        return _pretrain(args, variants, info, device)
+    finally:
+        if joined:
+            dist.destroy_process_group()
+
+
+def _pretrain(args, variants: list[str], info: DistInfo, device: str) -> int:
+    say = print if info.is_main else (lambda *a, **k: None)
     overrides = {
         k: v
         for k, v in (
@@ -113,12 +131,21 @@ def main(argv=None) -> int:
         if v is not None
     }
     cfgs = [make_config(args.preset, v, seed=args.seed, **overrides) for v in variants]
-    train, val = build_data(args, cfgs[0])  # the windows depend on image size / history only
+    if cfgs[0].batch_size % info.world_size:
+        raise SystemExit(
+            f"--batch-size {cfgs[0].batch_size}: the global batch must be divisible by the "
+            f"{info.world_size} processes (WORLD_SIZE); each trains on batch / WORLD_SIZE windows"
+        )
+    with main_first(info):  # rank 0 writes the label caches, the other ranks then read them
+        train, val = build_data(args, cfgs[0], say)  # the windows depend on image size / history only
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU"
+    g = info.world_size
+    launcher = f"torchrun --nproc_per_node={g}" if info.is_distributed else "python"
     for cfg in cfgs:
         out = args.out / cfg.variant if len(cfgs) > 1 else args.out
-        print(
-            f"device {device} ({name}); variant {cfg.variant}, preset {args.preset}, "
+        ranks = f" x {g} ranks (batch {cfg.batch_size} = {g} x {cfg.batch_size / g:g})" if g > 1 else ""
+        say(
+            f"device {device} ({name}){ranks}; variant {cfg.variant}, preset {args.preset}, "
             f"{cfg.image_size}px/{cfg.patch}, dim {cfg.dim}x{cfg.depth}, "
             f"{len(train)} train windows, {len(val) if val is not None else 0} held-out -> {out}"
         )
@@ -129,17 +156,23 @@ def main(argv=None) -> int:
             max_minutes=args.max_minutes,
             eval_batches=args.eval_batches or None,
             progress=not args.no_progress,
+            dist=info,
         )
         t0 = time.monotonic()
         trainer = Trainer(cfg, train, val, run)
+        step0 = trainer.step
         status = trainer.fit()
         wall = time.monotonic() - t0
-        print(f"{status}: epoch {trainer.epoch}/{trainer.cfg.epochs}, step {trainer.step}, wall {wall:.1f} s")
-        print("held-out: " + ", ".join(f"{k} {v:.4g}" for k, v in trainer.metrics.items()))
+        rate = (trainer.step - step0) * trainer.batch_size / max(wall, 1e-9)
+        say(
+            f"{status}: epoch {trainer.epoch}/{trainer.cfg.epochs}, step {trainer.step}, wall {wall:.1f} s "
+            f"({rate:.0f} windows/s incl. setup and evaluation)"
+        )
+        say("held-out: " + ", ".join(f"{k} {v:.4g}" for k, v in trainer.metrics.items()))
         if status == "budget":
             cmd = sys.argv if "--resume" in sys.argv else [*sys.argv, "--resume"]
-            print(f"budget reached; continue with: python {' '.join(cmd)}")
-        if args.install_default:
+            say(f"budget reached; continue with: {launcher} {' '.join(cmd)}")
+        if args.install_default and info.is_main:
             print(f"installed {install_default(out, cfg.variant)}")
     return 0
 

@@ -1,0 +1,228 @@
+"""train/run.py end to end on CPU: PPO and DexMani runs, resume, evaluation, method errors, 2-process gloo."""
+
+import importlib.util
+import json
+import os
+import pathlib
+import socket
+import subprocess
+import sys
+import types
+
+import pytest
+import torch
+
+torch.set_num_threads(1)
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+RUN = ROOT / "train" / "run.py"
+TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-length", "6", "--save-every", "1"]
+
+
+def _load():
+    spec = importlib.util.spec_from_file_location("dexmani_train_run", RUN)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _tiny_prior(path, variant: str = "dexmani") -> str:
+    """A real frozen prior file (random weights) at test size: 32 px, history 2, width 24."""
+    from dexmani_warp.prior import FrozenPrior, export_frozen, make_config
+
+    cfg = make_config(
+        variant=variant,
+        image_size=32,
+        history=2,
+        dim=24,
+        heads=2,
+        depth=1,
+        decoder_dim=24,
+        decoder_heads=2,
+        context_hidden=32,
+        energy_hidden=32,
+        amp=False,
+    )
+    torch.manual_seed(0)
+    prior = FrozenPrior(cfg).eval()
+    prior.cfg = cfg  # export_frozen reads model.cfg
+    export_frozen(prior, path)
+    return str(path)
+
+
+@pytest.fixture(autouse=True)
+def _single_process(monkeypatch):
+    for k in ("RANK", "LOCAL_RANK", "WORLD_SIZE"):
+        monkeypatch.delenv(k, raising=False)
+
+
+def test_train_resume_evaluate(tmp_path):
+    run = _load()
+    out = str(tmp_path / "run")
+    base = ["--task", "cap", "--hand", "leap", "--method", "ppo", *TINY, "--out", out, "--seed", "1"]
+    assert run.main(base + ["--iterations", "2", "--no-eval"]) == 0
+    curve = json.load(open(os.path.join(out, "curve.json")))
+    assert [r["iteration"] for r in curve] == [1, 2]
+    assert curve[-1]["env_steps"] == 2 * 2 * 8  # iterations x envs x steps per env (cpu preset)
+    assert all(0.0 <= r["success_rate"] <= 1.0 for r in curve) and curve[-1]["episodes"] >= 2
+    assert os.path.exists(os.path.join(out, "checkpoint.pt")) and os.path.exists(
+        os.path.join(out, "curve.csv")
+    )
+    assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
+    ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
+    assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
+
+    assert run.main(base + ["--iterations", "1", "--resume", "--eval-envs", "2"]) == 0
+    curve = json.load(open(os.path.join(out, "curve.json")))
+    assert [r["iteration"] for r in curve] == [1, 2, 3]
+    ev = json.load(open(os.path.join(out, "eval.json")))
+    assert {"seen", "unseen"} <= set(ev) and ev["unseen"]["episodes"] == 2
+    assert 0.0 <= ev["seen"]["success_rate"] <= 1.0
+    # the checkpoint belongs to ppo: resuming it as another method is refused before any loading
+    prior = _tiny_prior(tmp_path / "p.pt")
+    with pytest.raises(SystemExit, match="was trained with method=ppo"):
+        run.main([*base[:4], "--method", "dexmani", "--prior", prior, *TINY, "--out", out, "--resume"])
+
+
+def test_dexmani_trains_and_evaluates_through_its_wrapper(tmp_path, monkeypatch):
+    run = _load()
+    prior = _tiny_prior(tmp_path / "dexmani.pt")
+    stepped = []
+    from dexmani_warp.rl.wrappers import MethodEnv
+
+    rewrap = MethodEnv.rewrap
+    monkeypatch.setattr(MethodEnv, "rewrap", lambda self, env: stepped.append(env) or rewrap(self, env))
+    out = str(tmp_path / "dm")
+    argv = [
+        "--method",
+        "dexmani",
+        "--prior",
+        prior,
+        *TINY,
+        "--out",
+        out,
+        "--iterations",
+        "1",
+        "--eval-envs",
+        "2",
+    ]
+    assert run.main(argv) == 0
+    ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
+    assert (ck["infos"]["method"], ck["infos"]["guidance"]) == ("dexmani", "energy")
+    actor = ck["actor_state_dict"]
+    assert "log_stdr" in actor and any(k.startswith("res.") for k in actor)  # the residual actor, not an MLP
+    ev = json.load(open(os.path.join(out, "eval.json")))
+    assert ev["method"] == {"method": "dexmani", "guidance": "energy", "prior": prior}
+    assert ev["seen"]["episodes"] == ev["unseen"]["episodes"] == 2
+    assert [e.cfg.split for e in stepped] == ["seen", "unseen"]  # both evaluation splits went through rewrap
+
+
+@pytest.mark.parametrize("method", ["vt", "vta-e"])
+def test_baselines_train_and_evaluate(tmp_path, method):
+    """An encoder-only baseline (vt) and the other residual method (vta-e: energy over human-pose changes)."""
+    run = _load()
+    prior = _tiny_prior(tmp_path / f"{method}.pt", method)
+    out = tmp_path / method
+    argv = ["--method", method, "--prior", prior, *TINY, "--out", str(out), "--iterations", "1"]
+    assert run.main([*argv, "--eval-envs", "2"]) == 0
+    ev = json.load(open(out / "eval.json"))
+    assert ev["method"]["method"] == method and ev["unseen"]["episodes"] == 2
+    assert ev["method"]["guidance"] == ("energy" if method == "vta-e" else None)
+    actor = torch.load(out / "checkpoint.pt", weights_only=False)["actor_state_dict"]
+    assert ("log_stdr" in actor) == (method == "vta-e")
+
+
+def test_method_flag_errors_and_default_fallback(tmp_path, monkeypatch, capsys):
+    run = _load()
+    import dexmani_warp.prior.export as export
+
+    missing = tmp_path / "pretrained"
+    monkeypatch.setattr(export, "default_prior_path", lambda v="dexmani": missing / f"{v}.pt")
+    with pytest.raises(SystemExit, match="--guidance zero: only the residual methods"):
+        run.main(["--method", "vt", "--guidance", "zero", "--device", "cpu"])
+    with pytest.raises(SystemExit, match="--method ppo uses no prior"):
+        run.main(["--method", "ppo", "--prior", "x.pt", "--device", "cpu"])
+    with pytest.raises(SystemExit, match="no such file"):
+        run.main(["--method", "vtm", "--prior", str(tmp_path / "nope.pt"), "--device", "cpu"])
+    want = (
+        "python train/pretrain.py --variant vta-e --data data/human --out runs/prior/vta-e --install-default"
+    )
+    with pytest.raises(SystemExit, match="does not exist") as e:
+        run.main(["--method", "vta-e", "--device", "cpu"])
+    assert want in str(e.value)
+    # implicit default: dexmani with its shipped prior, or ppo (with a note) while that prior is missing
+    assert run.resolve_method(run.parse_args([])) == ("ppo", "energy", None)
+    assert "falls back to --method ppo" in capsys.readouterr().out
+    missing.mkdir()
+    _tiny_prior(missing / "dexmani.pt")
+    assert run.resolve_method(run.parse_args(["--task", "faucet", "--hand", "xhand"])) == (
+        "dexmani",
+        "energy",
+        str(missing / "dexmani.pt"),
+    )
+    # a prior of the wrong variant is refused by name
+    vt = _tiny_prior(tmp_path / "vt.pt", "vt")
+    env = types.SimpleNamespace(device="cpu")
+    with pytest.raises(ValueError, match="variant"):
+        run.build_for_method("dexmani", env, None, "x", vt)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_two_gloo_processes_then_resume_in_one(tmp_path):
+    """torchrun-style launch (RANK/WORLD_SIZE env): rank 0 writes everything, rank 1 nothing; G=2 -> G=1."""
+    port, procs = str(_free_port()), []
+    for rank in range(2):
+        env = dict(
+            os.environ,
+            RANK=str(rank),
+            LOCAL_RANK=str(rank),
+            WORLD_SIZE="2",
+            MASTER_ADDR="127.0.0.1",
+            MASTER_PORT=port,
+            OMP_NUM_THREADS="1",
+        )
+        argv = [
+            sys.executable,
+            str(RUN),
+            "--method",
+            "ppo",
+            *TINY,
+            "--iterations",
+            "1",
+            "--out",
+            str(tmp_path / f"out{rank}"),
+            "--seed",
+            "3",
+        ]
+        procs.append(
+            subprocess.Popen(
+                argv, env=env, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+            )
+        )
+    logs = [p.communicate(timeout=300)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], logs[0][-3000:] + logs[1][-3000:]
+    out = tmp_path / "out0"
+    assert (
+        (out / "checkpoint.pt").is_file() and (out / "curve.json").is_file() and (out / "eval.json").is_file()
+    )
+    assert list(out.glob("events.out.tfevents*")), sorted(os.listdir(out))
+    assert not (tmp_path / "out1").exists()  # rank 1 wrote nothing
+    assert "x 2 process(es)" in logs[0] and "[run]" not in logs[1]
+    curve = json.load(open(out / "curve.json"))
+    assert curve[0]["env_steps"] == 2 * 2 * 8  # ranks x envs per rank x steps
+    ck = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert ck["infos"]["world_size"] == 2
+
+    run = _load()
+    assert (
+        run.main(["--method", "ppo", *TINY, "--iterations", "1", "--out", str(out), "--resume", "--no-eval"])
+        == 0
+    )
+    curve = json.load(open(out / "curve.json"))
+    assert [r["iteration"] for r in curve] == [1, 2] and curve[1]["env_steps"] == 32 + 2 * 8
+    ck2 = torch.load(out / "checkpoint.pt", weights_only=False)
+    assert ck2["infos"]["world_size"] == 1 and ck2["infos"]["next_iter"] == 2
