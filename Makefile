@@ -15,6 +15,7 @@ run: setup
 	$(PY) train/run.py
 
 test: setup
+	$(PY) -m ruff check .
 	$(PY) -m pytest -q
 
 lint: setup

@@ -49,10 +49,20 @@ def _cfg() -> dict:
         "save_interval": 1,
         "logger": "tensorboard",
         "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
-        "algorithm": {"class_name": "PPO", "learning_rate": 1e-3, "num_learning_epochs": 2, "num_mini_batches": 1,
-                      "schedule": "fixed", "entropy_coef": 0.0},
-        "actor": {"class_name": "MLPModel", "hidden_dims": [16], "obs_normalization": True,
-                  "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5}},
+        "algorithm": {
+            "class_name": "PPO",
+            "learning_rate": 1e-3,
+            "num_learning_epochs": 2,
+            "num_mini_batches": 1,
+            "schedule": "fixed",
+            "entropy_coef": 0.0,
+        },
+        "actor": {
+            "class_name": "MLPModel",
+            "hidden_dims": [16],
+            "obs_normalization": True,
+            "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 0.5},
+        },
         "critic": {"class_name": "MLPModel", "hidden_dims": [16], "obs_normalization": True},
     }
 
@@ -66,8 +76,13 @@ def _train(seed: int, log_dir: str | None) -> dict[str, torch.Tensor]:
 
 
 def _worker(rank: int, world: int, port: int, same_seed: bool, log_dir: str, out: str) -> None:
-    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), LOCAL_RANK=str(rank),
-                      WORLD_SIZE=str(world))
+    os.environ.update(
+        MASTER_ADDR="127.0.0.1",
+        MASTER_PORT=str(port),
+        RANK=str(rank),
+        LOCAL_RANK=str(rank),
+        WORLD_SIZE=str(world),
+    )
     torch.set_num_threads(1)
     params = _train(seed=0 if same_seed else rank, log_dir=log_dir)
     torch.save(params, f"{out}/rank{rank}.pt")
@@ -82,8 +97,13 @@ def _free_port() -> int:
 
 def _spawn(tmp_path, same_seed: bool) -> list[dict]:
     log_dir = str(tmp_path / "logs")
-    mp.start_processes(_worker, args=(2, _free_port(), same_seed, log_dir, str(tmp_path)), nprocs=2,
-                       start_method="spawn", join=True)
+    mp.start_processes(
+        _worker,
+        args=(2, _free_port(), same_seed, log_dir, str(tmp_path)),
+        nprocs=2,
+        start_method="spawn",
+        join=True,
+    )
     return [torch.load(tmp_path / f"rank{r}.pt") for r in range(2)]
 
 

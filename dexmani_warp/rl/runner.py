@@ -1,11 +1,11 @@
 """rsl_rl's OnPolicyRunner with the two things this project needs on top.
 
-- **Atomic checkpoints**: ``save`` writes ``path.tmp`` then ``os.replace``, so an interrupted run never leaves a
-  half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
-- **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/``LOCAL_RANK``
-  from ``torchrun``; parameters broadcast, gradients all-reduced, logs and checkpoints on rank 0) hard-codes
-  NCCL and ``cuda:LOCAL_RANK``. Here the backend follows the device — NCCL on CUDA, gloo on CPU — so the very
-  same code path is tested on a CPU machine with two processes.
+- **Atomic checkpoints**: ``save`` writes ``path.tmp`` then ``os.replace``, so an interrupted run never leaves
+  a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
+- **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/
+  ``LOCAL_RANK`` from ``torchrun``; parameters broadcast, gradients all-reduced, logs and checkpoints on
+  rank 0) hard-codes NCCL and ``cuda:LOCAL_RANK``. Here the backend follows the device — NCCL on CUDA,
+  gloo on CPU — so the very same code path is tested on a CPU machine with two processes.
 """
 
 from __future__ import annotations
