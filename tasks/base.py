@@ -18,6 +18,8 @@ import warp as wp
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from dexmani_warp.quat import quat_rotate, quat_rotate_inv
+
 from .cfg import TaskCfg
 from .scene import Scene
 from .sensing import FingertipForces, FingertipKinematics
@@ -373,20 +375,6 @@ def _quiet_linesearch(solver) -> None:
         from mujoco_warp import OverflowType
 
         opt.warn_overflow = int(opt.warn_overflow) & ~int(OverflowType.LS_ITERATIONS)
-
-
-def quat_rotate_inv(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate v [...,3] by the inverse of unit quaternions q [...,4] (x, y, z, w)."""
-    u, w = -q[..., :3], q[..., 3:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
-
-
-def quat_rotate(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate v [...,3] by unit quaternions q [...,4] (x, y, z, w)."""
-    u, w = q[..., :3], q[..., 3:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
 
 
 def wrap_angle(x: torch.Tensor) -> torch.Tensor:

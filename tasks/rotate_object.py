@@ -8,25 +8,12 @@ from __future__ import annotations
 
 import torch
 
-from .base import quat_rotate, wrap_angle
+from dexmani_warp.quat import quat_mul, quat_rotate
+
+from .base import wrap_angle
 from .cfg import RotateRewardCfg, TaskCfg
 from .rewards import rotate_reward
 from .unscrew_cap import RevoluteObjectEnv
-
-
-def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Hamilton product of (x, y, z, w) quaternions [..., 4]."""
-    ax, ay, az, aw = a.unbind(-1)
-    bx, by, bz, bw = b.unbind(-1)
-    return torch.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        -1,
-    )
 
 
 class RotateObjectEnv(RevoluteObjectEnv):

@@ -22,37 +22,16 @@ import tempfile
 import torch
 from torch import nn
 
+from ..quat import quat_mul, quat_rotate
 from .candidate_kinematics import CandidateKinematics
 from .guidance import sym3_eigh
 
 JOINT_REVOLUTE, JOINT_PRISMATIC = 1, 0
 
 
-def _qrot(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate v [...,3] by xyzw quaternions q [...,4] (broadcasting)."""
-    u, v = torch.broadcast_tensors(q[..., :3], v)
-    w = q[..., 3:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
-
-
-def _qmul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    ax, ay, az, aw = a.unbind(-1)
-    bx, by, bz, bw = b.unbind(-1)
-    return torch.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        -1,
-    )
-
-
 def _tmul(a_p, a_q, b_p, b_q):
     """(a_p, a_q) * (b_p, b_q) for transforms (position, xyzw quaternion)."""
-    return a_p + _qrot(a_q, b_p), _qmul(a_q, b_q)
+    return a_p + quat_rotate(a_q, b_p), quat_mul(a_q, b_q)
 
 
 class TorchFingertipKinematics(nn.Module):
@@ -70,7 +49,7 @@ class TorchFingertipKinematics(nn.Module):
         self.register_buffer("Xp_q", Xp[..., 3:])
         inv_q = Xc[..., 3:] * torch.tensor([-1.0, -1.0, -1.0, 1.0])
         self.register_buffer("Xci_q", inv_q)
-        self.register_buffer("Xci_p", -_qrot(inv_q, Xc[..., :3]))
+        self.register_buffer("Xci_p", -quat_rotate(inv_q, Xc[..., :3]))
         self.register_buffer("axis", f(kin._axis))
         self.register_buffer("off", f(kin._off))
         wr = kin.X_wrist_root
@@ -94,20 +73,20 @@ class TorchFingertipKinematics(nn.Module):
             jq = torch.cat([ax * torch.sin(half) * rev, 1.0 - rev + rev * torch.cos(half)], -1)
             jp = ax * qs[..., i : i + 1] * pri
             anchors_p.append(ap)
-            axes_w.append(_qrot(aq, ax.expand_as(ap)) * self.moves[:, i, None])
+            axes_w.append(quat_rotate(aq, ax.expand_as(ap)) * self.moves[:, i, None])
             jp_w, jq_w = _tmul(ap, aq, jp, jq)
             P, Q = _tmul(jp_w, jq_w, self.Xci_p[:, i], self.Xci_q[:, i])
-        tip = P + _qrot(Q, self.off.expand_as(P))  # root frame [N,K,5,3]
+        tip = P + quat_rotate(Q, self.off.expand_as(P))  # root frame [N,K,5,3]
         J = torch.zeros(N, K, 5, 3, self.D, dtype=q.dtype, device=q.device)
         for i in range(self.L):
             rev = (self.ctype[:, i] == JOINT_REVOLUTE).float()[:, None]
             col = rev * torch.cross(axes_w[i], tip - anchors_p[i], dim=-1) + (1.0 - rev) * axes_w[i]
             onehot = nn.functional.one_hot(self.dof[:, i], self.D).float() * self.moves[:, i, None]  # [5,D]
             J = J + col[..., None] * onehot[:, None, :]
-        tip_w = self.wr_p + _qrot(self.wr_q.expand_as(Q), tip)
-        J_w = _qrot(self.wr_q.view(1, 1, 1, 1, 4).expand(N, K, 5, self.D, 4), J.transpose(-1, -2)).transpose(
-            -1, -2
-        )
+        tip_w = self.wr_p + quat_rotate(self.wr_q.expand_as(Q), tip)
+        J_w = quat_rotate(
+            self.wr_q.view(1, 1, 1, 1, 4).expand(N, K, 5, self.D, 4), J.transpose(-1, -2)
+        ).transpose(-1, -2)
         m = self.valid_slot[:, None]
         return tip_w * m, J_w * m[..., None]
 

@@ -23,6 +23,7 @@ import torch
 import warp as wp
 
 from dexmani_warp.interop import init_warp, warp_stream
+from dexmani_warp.quat import quat_mul, quat_rotate
 
 
 @dataclass
@@ -40,28 +41,6 @@ class CameraConfig:
     noise: float = 5.0  # pixel units, U[-x, x] per pixel per frame
     object_labels: tuple[str, ...] = ("cap", "object", "faucet", "handle", "bottle")  # shape/body label keys
     seed: int = 0
-
-
-def quat_mul(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Hamilton product of xyzw quaternions [...,4]."""
-    ax, ay, az, aw = a.unbind(-1)
-    bx, by, bz, bw = b.unbind(-1)
-    return torch.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        -1,
-    )
-
-
-def quat_apply(q: torch.Tensor, v: torch.Tensor) -> torch.Tensor:
-    """Rotate v [...,3] by xyzw quaternion q [...,4]."""
-    u, w = q[..., :3], q[..., 3:]
-    t = 2.0 * torch.cross(u, v, dim=-1)
-    return v + w * t + torch.cross(u, t, dim=-1)
 
 
 def matrix_to_quat(R: torch.Tensor) -> torch.Tensor:
@@ -214,9 +193,9 @@ class RobotCamera:
         """[N,7] world pose (p, q xyzw) of each env's camera from the hand's current wrist pose."""
         body_q = wp.to_torch(self.env.state.body_q)[self.root]  # [N,7]
         wq = quat_mul(body_q[:, 3:], self.r2w_q.expand(self.num_envs, 4))
-        wp_ = body_q[:, :3] + quat_apply(body_q[:, 3:], self.r2w_p.expand(self.num_envs, 3))
+        wp_ = body_q[:, :3] + quat_rotate(body_q[:, 3:], self.r2w_p.expand(self.num_envs, 3))
         eye_w, look_w = self.eye0 + self.eye_off, self.look0 + self.look_off
-        eye, look = wp_ + quat_apply(wq, eye_w), wp_ + quat_apply(wq, look_w)
+        eye, look = wp_ + quat_rotate(wq, eye_w), wp_ + quat_rotate(wq, look_w)
         return torch.cat([eye, look_at_quat(eye, look)], -1)
 
     def render(self) -> torch.Tensor:

@@ -4,7 +4,8 @@ import pytest
 import torch
 from rl_fake_env import FakeRotationEnv
 
-from dexmani_warp.rl.vision import CameraConfig, RobotCamera, look_at_quat, matrix_to_quat, quat_apply
+from dexmani_warp.quat import quat_rotate as quat_apply
+from dexmani_warp.rl.vision import CameraConfig, RobotCamera, look_at_quat, matrix_to_quat
 
 
 @pytest.fixture(scope="module")

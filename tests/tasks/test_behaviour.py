@@ -4,7 +4,8 @@ import math
 
 import newton
 import torch
-from dexmani_warp.tasks.rotate_object import quat_mul
+
+from dexmani_warp.quat import quat_mul
 
 
 def _zero(env):
