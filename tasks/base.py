@@ -42,18 +42,7 @@ class DexRotationEnv(VecEnv):
         self.num_actions = d = self.hand.num_dofs
         sim = cfg.sim
         self._substeps = sim.substeps
-        self.solver = newton.solvers.SolverMuJoCo(
-            self.model,
-            use_mujoco_contacts=False,
-            solver="newton",
-            integrator=sim.integrator,
-            cone=sim.cone,
-            impratio=sim.impratio,
-            iterations=sim.iterations,
-            ls_iterations=sim.ls_iterations,
-            njmax=sim.njmax,
-            nconmax=sim.nconmax,
-        )
+        self.solver = make_solver(self.model, sim)
         _quiet_linesearch(self.solver)
         self._s0, self._s1, self.control = self.model.state(), self.model.state(), self.model.control()
         newton.eval_fk(self.model, self.model.joint_q, self.model.joint_qd, self._s0)
@@ -375,6 +364,22 @@ def _quiet_linesearch(solver) -> None:
         from mujoco_warp import OverflowType
 
         opt.warn_overflow = int(opt.warn_overflow) & ~int(OverflowType.LS_ITERATIONS)
+
+
+def make_solver(model: newton.Model, sim) -> newton.solvers.SolverMuJoCo:
+    """SolverMuJoCo (mujoco_warp, Newton's collision pipeline) with the settings of ``sim`` (a ``SimCfg``)."""
+    return newton.solvers.SolverMuJoCo(
+        model,
+        use_mujoco_contacts=False,
+        solver="newton",
+        integrator=sim.integrator,
+        cone=sim.cone,
+        impratio=sim.impratio,
+        iterations=sim.iterations,
+        ls_iterations=sim.ls_iterations,
+        njmax=sim.njmax,
+        nconmax=sim.nconmax,
+    )
 
 
 def wrap_angle(x: torch.Tensor) -> torch.Tensor:

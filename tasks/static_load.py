@@ -15,6 +15,7 @@ import newton
 import numpy as np
 import warp as wp
 
+from .base import make_solver
 from .cfg import SimCfg
 from .sensing import FingertipForces
 
@@ -92,18 +93,7 @@ def fingertip_static_load(
     )
     b.add_articulation([j], label="load")
     model = b.finalize(device=device)
-    solver = newton.solvers.SolverMuJoCo(
-        model,
-        use_mujoco_contacts=False,
-        solver="newton",
-        integrator=sim.integrator,
-        cone=sim.cone,
-        impratio=sim.impratio,
-        iterations=sim.iterations,
-        ls_iterations=sim.ls_iterations,
-        njmax=sim.njmax,
-        nconmax=sim.nconmax,
-    )
+    solver = make_solver(model, sim)
     st0, st1, ctrl = model.state(), model.state(), model.control()
     newton.eval_fk(model, model.joint_q, model.joint_qd, st0)
     pipe = newton.CollisionPipeline(model, soft_contact_max=0)
