@@ -22,12 +22,18 @@ def test_manipulability_on_cuda_matches_cpu(ref, rng):
         *contact_manipulability(gpu_in[0], gpu_in[1], gpu_in[4]),
         *candidate_manipulability_change(*gpu_in),
     ]
-    for c, g in zip(cpu, gpu):
+    for g in gpu:
         assert g.device.type == "cuda"
-        if g.dtype == torch.bool:
-            assert (c == g.cpu()).float().mean() > 0.99  # may differ only at the stationary threshold
-        else:
-            torch.testing.assert_close(g.cpu(), c, rtol=1e-4, atol=1e-4)
+    M_c, m_c, ma_c, v_c, ok_c = cpu
+    M_g, m_g, ma_g, v_g, ok_g = (g.cpu() for g in gpu)
+    for c, g in ((M_c, M_g), (m_c, m_g), (ma_c, ma_g)):
+        torch.testing.assert_close(g, c, rtol=1e-4, atol=1e-4)
+    assert (ok_c == ok_g).float().mean() > 0.99  # may differ only at the stationary threshold
+    # v_hat = dm / (|dm| + eps) amplifies float32 rounding of m by 1/|dm|: compare it where |dm| > 1e-2 (an
+    # error of 1e-5 in m then moves v_hat by at most ~1e-3).
+    big = ok_c & ok_g & ((ma_c - m_c[:, None]).norm(dim=-1) > 1e-2)
+    assert big.any()
+    torch.testing.assert_close(v_g[big], v_c[big], rtol=1e-3, atol=2e-3)
 
 
 def test_tactile_on_cuda_matches_cpu(rng):
