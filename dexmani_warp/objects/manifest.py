@@ -16,7 +16,10 @@ from .shapes import extents
 from .spec import SPLITS, TASKS, ObjectSpec
 
 FORMAT_VERSION = 1
-ASSETS_ROOT = Path(__file__).resolve().parents[2] / "assets_usd" / "objects"
+# $DEXMANI_ASSETS (an assets_usd folder) overrides the repository copy, as for hands (non-editable installs).
+ASSETS_ROOT = (
+    Path(os.environ.get("DEXMANI_ASSETS", Path(__file__).resolve().parents[2] / "assets_usd")) / "objects"
+)
 
 
 @dataclass(frozen=True)
