@@ -23,7 +23,7 @@ import warp as wp
 from dexmani_warp.kernels.manipulability import candidate_manipulability_kernel, vec6f
 from tqdm import tqdm
 
-from dexmani_warp.interop import default_device, init_warp, normalize_device
+from dexmani_warp.interop import default_device, init_warp, normalize_device, warp_stream
 from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
 
 
@@ -45,7 +45,7 @@ def on_side_stream(device: torch.device):
         yield
         return
     stream = torch.cuda.Stream(device)
-    with torch.cuda.stream(stream), wp.ScopedStream(wp.stream_from_torch(stream)):
+    with torch.cuda.stream(stream), wp.ScopedStream(warp_stream(device)):
         yield
 
 
@@ -125,7 +125,11 @@ def bench_config(B: int, K: int, D: int, device: torch.device, iters: int, warmu
     )
     res["kernel"] = time_ms(cmd.launch, device, iters, warmup)
     if device.type == "cuda":
-        with wp.ScopedCapture(device=wdev, force_module_load=False) as cap:
+        side = wp.Stream(wdev)  # capture on a Warp-owned stream (launches follow the scoped stream)
+        with (
+            wp.ScopedStream(side),
+            wp.ScopedCapture(device=wdev, stream=side, force_module_load=False) as cap,
+        ):
             cmd.launch()
         res["graph"] = time_ms(lambda: wp.capture_launch(cap.graph), device, iters, warmup)
     res["m_t"] = time_ms(lambda: contact_manipulability(p, J, active, validate=False), device, iters, warmup)

@@ -82,13 +82,25 @@ def same_device(named: dict[str, torch.Tensor]) -> torch.device:
     return dev
 
 
+_TORCH_STREAMS: dict[tuple[int, int], wp.Stream] = {}
+
+
 def warp_stream(device: torch.device):
     """Warp stream aliasing torch's current CUDA stream on ``device`` (``None`` on CPU).
 
-    Launching on it keeps Warp kernels ordered with surrounding torch work without any host sync.
+    Launching on it keeps Warp kernels ordered with surrounding torch work without any host sync. One wrapper
+    per torch stream is created and kept: every ``wp.stream_from_torch`` registers the handle with Warp and a
+    garbage-collected wrapper unregisters it again, which broke graph capture on the H200 ("unknown stream").
     """
+    if device.type != "cuda":
+        return None
     init_warp()
-    return wp.stream_from_torch(device) if device.type == "cuda" else None
+    ts = torch.cuda.current_stream(device)
+    key = (ts.device.index, ts.cuda_stream)
+    stream = _TORCH_STREAMS.get(key)
+    if stream is None:
+        stream = _TORCH_STREAMS[key] = wp.stream_from_torch(ts)
+    return stream
 
 
 def as_bool_mask(x, name: str, *, device=None) -> torch.Tensor:

@@ -18,6 +18,7 @@ import warp as wp
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
+from dexmani_warp.interop import warp_stream
 from dexmani_warp.quat import quat_rotate, quat_rotate_inv
 
 from .cfg import TaskCfg
@@ -198,10 +199,8 @@ class DexRotationEnv(VecEnv):
         """Run Warp work on torch's current CUDA stream (ordered with torch, no host sync); no-op on CPU."""
         if not self.model.device.is_cuda:
             return contextlib.nullcontext()
-        ts = torch.cuda.current_stream(self.device)
-        if getattr(self, "_ts", None) != ts.cuda_stream:  # wrap torch's stream once, not every step
-            self._ts, self._wp_stream = ts.cuda_stream, wp.stream_from_torch(ts)
-        return wp.ScopedStream(self._wp_stream)
+        # One Warp wrapper per torch stream, shared with the kernel wrappers (interop.warp_stream).
+        return wp.ScopedStream(warp_stream(torch.device(self.device)))
 
     def _simulate(self) -> None:
         """One control step of physics + sensing; from the second call on, a replay of the captured graph."""

@@ -17,7 +17,7 @@ import numpy as np
 import torch
 import warp as wp
 
-from dexmani_warp.interop import check_shape, init_warp
+from dexmani_warp.interop import check_shape, init_warp, warp_stream
 from dexmani_warp.kernels import candidate_kinematics as ck
 
 NUM_SLOTS = 5
@@ -181,7 +181,7 @@ class CandidateKinematics:
                 torch.empty(B, K, NUM_SLOTS, 3, D, device=q.device),
             )
         p, J = self._buf[key]
-        stream = wp.stream_from_torch(q.device) if q.is_cuda else None
+        stream = warp_stream(q.device)  # one shared wrapper per torch stream (None on CPU)
         wp.launch(
             ck.candidate_fingertip_kinematics,
             dim=(B, K, NUM_SLOTS),

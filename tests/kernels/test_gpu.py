@@ -5,7 +5,7 @@ import pytest
 import torch
 import warp as wp
 
-from dexmani_warp.interop import init_warp
+from dexmani_warp.interop import init_warp, warp_stream
 from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
 from dexmani_warp.tactile import human_tactile_binary, robot_tactile_binary
 
@@ -59,7 +59,7 @@ def test_robot_tactile_is_graph_capturable():
     kw = {"noise_std": 0.1, "threshold": 0.0, "seed": 2, "step": step, "out": out, "validate": False}
     robot_tactile_binary(f, **kw)  # load the module before capture
     stream = torch.cuda.Stream(dev)
-    with torch.cuda.stream(stream), wp.ScopedStream(wp.stream_from_torch(stream)):
+    with torch.cuda.stream(stream), wp.ScopedStream(warp_stream(dev)):
         with wp.ScopedCapture() as cap:
             robot_tactile_binary(f, **kw)
         results = []
