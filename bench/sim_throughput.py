@@ -14,10 +14,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
 import time
 
 import torch
+
+from dexmani_warp.atomic import atomic_write_json
 
 
 def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int) -> dict:
@@ -109,10 +110,7 @@ def main(argv=None) -> None:
             )
     if a.out:
         old = json.load(open(a.out)) if os.path.exists(a.out) else []
-        fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(a.out)), suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(old + rows, f, indent=1)
-        os.replace(tmp, a.out)
+        atomic_write_json(a.out, old + rows, indent=1)
 
 
 if __name__ == "__main__":

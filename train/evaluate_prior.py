@@ -12,14 +12,12 @@ direction, the mean energy gap random-minus-positive and the magnitude MAE; writ
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import torch
 
+from dexmani_warp.atomic import atomic_path, atomic_write_json
 from dexmani_warp.prior.config import PriorConfig
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
@@ -87,11 +85,9 @@ def plot_landscape(prior, data, device: str, frame: int, path: Path) -> dict:
     fig.colorbar(im, ax=ax, label="energy (lower = more human-like)")
     ax.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
-    os.replace(tmp, path)
     r, c = e.shape[0] // 2, e.shape[1] // 2
     return {
         "window": i,
@@ -151,10 +147,7 @@ def main(argv=None) -> int:
     print(f"{cfg.variant} on objects {objs}: " + ", ".join(f"{k} {v:.4g}" for k, v in metrics.items()))
     if "landscape" in report:
         print(f"landscape: {out / 'landscape.png'} {report['landscape']}")
-    fd, tmp = tempfile.mkstemp(dir=out, suffix=".json")
-    with os.fdopen(fd, "w") as f:
-        json.dump(report, f, indent=2)
-    os.replace(tmp, out / "eval.json")
+    atomic_write_json(out / "eval.json", report, indent=2)
     return 0
 
 

@@ -8,7 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import tempfile
+
+from dexmani_warp.atomic import atomic_path
 
 
 def load_curve(run_dir: str) -> list[dict]:
@@ -46,10 +47,8 @@ def plot(runs: list[str], out: str, title: str = "") -> None:
     if title:
         fig.suptitle(title)
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(out)), suffix=".png")
-    os.close(fd)
-    fig.savefig(tmp, dpi=120)
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=120)
     print(f"wrote {out}")
 
 

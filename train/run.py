@@ -22,10 +22,11 @@ import io
 import json
 import os
 import sys
-import tempfile
 import time
 
 import torch
+
+from dexmani_warp.atomic import atomic_write_bytes
 
 METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")  # = dexmani_warp.rl.methods.METHODS
 GUIDED = ("dexmani", "vta-e")  # residual methods: --guidance applies
@@ -156,13 +157,7 @@ def check_resumable(ckpt: str, method: str, guidance: str) -> dict:
 
 def atomic_write(path: str, data: bytes | str) -> None:
     """Write ``data`` to ``path`` via a temp file in the same folder and os.replace."""
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(path) or ".", suffix=".tmp")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data.encode() if isinstance(data, str) else data)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give them the usual permissions
-    os.replace(tmp, path)
+    atomic_write_bytes(path, data.encode() if isinstance(data, str) else data)
 
 
 def make_runner_class():

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import hashlib
 import os
-import tempfile
 
 import numpy as np
+
+from dexmani_warp.atomic import atomic_path
 
 from .urdf_model import ConversionError
 
@@ -76,12 +77,6 @@ def convex_parts(
     arrays = {"count": np.array(len(parts))}
     for i, (v, f) in enumerate(parts):
         arrays[f"v{i}"], arrays[f"f{i}"] = v, f
-    fd, tmp = tempfile.mkstemp(dir=cache_dir(), suffix=".npz")
-    os.close(fd)
-    try:
+    with atomic_path(cfile) as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, cfile)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return parts

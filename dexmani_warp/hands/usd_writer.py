@@ -11,12 +11,12 @@ timestamps) and written atomically (temp file + os.replace).
 from __future__ import annotations
 
 import math
-import os
 import re
-import tempfile
 
 import numpy as np
 from scipy.spatial.transform import Rotation
+
+from dexmani_warp.atomic import atomic_write_text
 
 from .meshes import convex_parts
 from .urdf_model import ConversionError, Robot
@@ -221,17 +221,4 @@ def build_stage(robot: Robot, meta: dict, *, drives: dict[str, dict], mesh_mode:
 
 def write_usda(stage, out_path: str) -> None:
     """Write ``stage`` as text to ``out_path`` atomically (temp file in the same folder, then os.replace)."""
-    text = stage.GetRootLayer().ExportToString()
-    folder = os.path.dirname(os.path.abspath(out_path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp_", suffix=".usda")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp creates 0600 files
-        os.replace(tmp, out_path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    atomic_write_text(out_path, stage.GetRootLayer().ExportToString())

@@ -15,13 +15,13 @@ One recording = one ``.h5`` file. Layout (spec and rationale: docs/human_data.md
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import h5py
 import numpy as np
+
+from dexmani_warp.atomic import atomic_path
 
 FORMAT_NAME = "dexmani_human"
 FORMAT_VERSION = 1
@@ -106,42 +106,30 @@ def write_recording(path, rec: Recording, *, rgb_compression: str = "lzf", rgb_c
     """Validate ``rec`` and write it atomically (temp file + os.replace) to ``path``; returns the path."""
     path = Path(path)
     validate_arrays(rec, path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".h5.tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs.update(
-                format=FORMAT_NAME,
-                format_version=FORMAT_VERSION,
-                fps=float(rec.fps),
-                task=rec.task,
-                object_id=int(rec.object_id),
-                object_name=rec.object_name,
-                subject_id=int(rec.subject_id),
-                axis=np.asarray(rec.axis, np.float64),
-                hand="right",
-            )
-            if rec.object_shape is not None:
-                f.attrs["object_shape"] = json.dumps(rec.object_shape)
-            if rec.generator is not None:
-                f.attrs["generator"] = json.dumps(rec.generator)
-            f.create_dataset("keypoints", data=np.asarray(rec.keypoints, np.float32), compression="gzip")
-            f.create_dataset("wrist_pose", data=np.asarray(rec.wrist_pose, np.float32), compression="gzip")
-            f.create_dataset("taxels", data=rec.taxels, compression="gzip")
-            if rec.object_pose is not None:
-                f.create_dataset(
-                    "object_pose", data=np.asarray(rec.object_pose, np.float32), compression="gzip"
-                )
-            for cam, im in rec.rgb.items():
-                chunk = (min(rgb_chunk, im.shape[0]),) + im.shape[1:]
-                f.create_dataset(f"rgb/{cam}", data=im, chunks=chunk, compression=rgb_compression)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    with atomic_path(path, suffix=".h5.tmp") as tmp, h5py.File(tmp, "w") as f:
+        f.attrs.update(
+            format=FORMAT_NAME,
+            format_version=FORMAT_VERSION,
+            fps=float(rec.fps),
+            task=rec.task,
+            object_id=int(rec.object_id),
+            object_name=rec.object_name,
+            subject_id=int(rec.subject_id),
+            axis=np.asarray(rec.axis, np.float64),
+            hand="right",
+        )
+        if rec.object_shape is not None:
+            f.attrs["object_shape"] = json.dumps(rec.object_shape)
+        if rec.generator is not None:
+            f.attrs["generator"] = json.dumps(rec.generator)
+        f.create_dataset("keypoints", data=np.asarray(rec.keypoints, np.float32), compression="gzip")
+        f.create_dataset("wrist_pose", data=np.asarray(rec.wrist_pose, np.float32), compression="gzip")
+        f.create_dataset("taxels", data=rec.taxels, compression="gzip")
+        if rec.object_pose is not None:
+            f.create_dataset("object_pose", data=np.asarray(rec.object_pose, np.float32), compression="gzip")
+        for cam, im in rec.rgb.items():
+            chunk = (min(rgb_chunk, im.shape[0]),) + im.shape[1:]
+            f.create_dataset(f"rgb/{cam}", data=im, chunks=chunk, compression=rgb_compression)
     return path
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+
+from dexmani_warp.atomic import atomic_path
 
 from . import kinematics as K
 from .format import FORMAT_VERSION, RecordingFile
@@ -111,16 +111,8 @@ def load_labels(recording, cfg: LabelConfig = LabelConfig(), *, refresh: bool = 
             pass  # unreadable or stale cache: recompute
     with RecordingFile(path) as rf:
         lab = frame_labels(rf.keypoints[()], rf.taxels[()], cfg)
-    fd, tmp = tempfile.mkstemp(suffix=".npz.tmp", dir=cp.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, key=np.array(key), **lab)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, cp)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    with atomic_path(cp) as tmp, open(tmp, "wb") as f:
+        np.savez(f, key=np.array(key), **lab)
     return lab
 
 

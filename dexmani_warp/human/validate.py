@@ -9,10 +9,7 @@ the wrist frame. Exits with status 1 when a recording fails a check.
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import sys
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -21,6 +18,7 @@ from scipy.spatial.transform import Rotation
 from tqdm import tqdm
 
 from dexmani_warp import metrics
+from dexmani_warp.atomic import atomic_write_json
 
 from . import kinematics as K
 from .format import RecordingFile, list_recordings
@@ -147,13 +145,7 @@ def validate_dataset(root, th: Thresholds = Thresholds(), *, progress: bool = Tr
 
 
 def _write_json(path, obj) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".json.tmp", dir=path.parent)
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=1)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    atomic_write_json(path, obj, indent=1)
 
 
 def main(argv=None) -> int:

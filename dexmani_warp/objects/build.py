@@ -8,12 +8,12 @@ the catalogue tables in ``docs/objects.md``. Stale ``.usda`` files in the split 
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import tempfile
 from pathlib import Path
 
 from tqdm import tqdm
+
+from dexmani_warp.atomic import atomic_write_text
 
 from . import caps, faucets, rotate
 from .manifest import ASSETS_ROOT, ManifestEntry, entry_from_spec, manifest_path, write_manifest
@@ -85,10 +85,7 @@ def update_docs(manifests: dict, docs: Path = DOCS) -> None:
         raise ValueError(f"{docs}: missing the markers {BEGIN!r} / {END!r}")
     body = f"{BEGIN}\n\n{render_catalogue(manifests)}\n{END}"
     text = re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda _: body, text, flags=re.S)
-    fd, tmp = tempfile.mkstemp(dir=docs.parent, suffix=".md.tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, docs)
+    atomic_write_text(docs, text)
 
 
 def main(argv=None) -> None:

@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
+
+from dexmani_warp.atomic import atomic_write_text
 
 from .shapes import extents
 from .spec import SPLITS, TASKS, ObjectSpec
@@ -97,14 +98,9 @@ def manifest_path(task: str, split: str, root: Path | None = None) -> Path:
 
 def write_manifest(path: Path, entries: list[ManifestEntry]) -> None:
     """Write ``entries`` as JSON to ``path`` atomically (temp file + os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     objs = [{k: v for k, v in asdict(e).items() if k != "root"} for e in entries]
     doc = {"format_version": FORMAT_VERSION, "objects": objs}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".json.tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(json.dumps(doc, indent=1, sort_keys=True) + "\n")
-    os.replace(tmp, path)
+    atomic_write_text(path, json.dumps(doc, indent=1, sort_keys=True) + "\n")
 
 
 _TUPLE_FIELDS = {"body_pos": 3, "axis": 3, "ref_point": 3}

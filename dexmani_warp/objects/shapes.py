@@ -11,13 +11,13 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import trimesh
+
+from dexmani_warp.atomic import atomic_write_json
 
 MAX_HULL_VERTICES = 64  # Newton's Mesh.MAX_HULL_VERTICES: larger hulls are decimated on import
 KINDS = ("box", "cylinder", "capsule", "sphere", "hull")
@@ -256,10 +256,5 @@ def convex_decomposition(
         seed=0,
     )
     pieces = [np.round(np.asarray(pv, dtype=np.float64), 7).tolist() for pv, _ in parts]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps({"settings": settings, "pieces": pieces})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    atomic_write_json(path, {"settings": settings, "pieces": pieces})
     return [np.asarray(p, dtype=np.float64) for p in pieces]

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdShade
 from scipy.spatial.transform import Rotation
+
+from dexmani_warp.atomic import atomic_write_text
 
 from .shapes import Part, mass_properties
 from .spec import ObjectSpec
@@ -198,11 +199,6 @@ def write_object_usd(spec: ObjectSpec, path: str | os.PathLike) -> Path:
     path = Path(path)
     if path.suffix != ".usda":
         raise ValueError(f"write_object_usd: {path} must end in .usda")
-    path.parent.mkdir(parents=True, exist_ok=True)
     stage = build_stage(spec)  # keep the stage alive while its layer is exported
-    text = stage.GetRootLayer().ExportToString()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".usda.tmp")
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    os.replace(tmp, path)
+    atomic_write_text(path, stage.GetRootLayer().ExportToString())
     return path

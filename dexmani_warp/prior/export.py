@@ -10,11 +10,12 @@ File format (``torch.save`` of a dict, loaded with ``weights_only=True``)::
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import torch
 from torch import nn
+
+from dexmani_warp.atomic import atomic_path
 
 from .config import PriorConfig
 from .encoder import VisualTactileEncoder
@@ -33,16 +34,8 @@ def default_prior_path(variant: str = "dexmani") -> Path:
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> None:
     """torch.save to a temp file in the same folder, then os.replace (never a half-written file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_path(path, suffix=".tmp") as tmp:
         torch.save(obj, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 class FrozenPrior(nn.Module):

@@ -10,10 +10,7 @@ its shard of every global batch, and only rank 0 logs, evaluates and writes file
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +18,8 @@ from pathlib import Path
 import torch
 from torch.utils.tensorboard import SummaryWriter
 from tqdm import tqdm
+
+from dexmani_warp.atomic import atomic_write_json
 
 from .config import PriorConfig
 from .distributed import (
@@ -54,13 +53,6 @@ class RunSettings:
     eval_batches: int | None = 8  # per evaluation (None = whole validation set)
     progress: bool = True
     dist: DistInfo | None = None  # torchrun process group (None = one process); joined by the caller
-
-
-def atomic_write_json(obj, path: Path) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(obj, f, indent=2)
-    os.replace(tmp, path)
 
 
 def warmup_cosine(step: int, total: int, warmup: int) -> float:
@@ -187,7 +179,9 @@ class Trainer:
             self.out / "frozen.pt",
             meta={"epoch": self.epoch, "step": self.step, "metrics": self.metrics},
         )
-        atomic_write_json({"epoch": self.epoch, "step": self.step, **self.metrics}, self.out / "metrics.json")
+        atomic_write_json(
+            self.out / "metrics.json", {"epoch": self.epoch, "step": self.step, **self.metrics}, indent=2
+        )
 
     # ------------------------------------------------------------------ loop
     def evaluate(self) -> dict[str, float]:

@@ -17,10 +17,11 @@ from __future__ import annotations
 import argparse
 import copy
 import os
-import tempfile
 
 import torch
 from torch import nn
+
+from dexmani_warp.atomic import atomic_path
 
 from ..quat import quat_mul, quat_rotate
 from .candidate_kinematics import CandidateKinematics
@@ -229,16 +230,8 @@ def deployment_module(actor) -> DeployedPolicy:
 
 
 def _atomic(path: str, write) -> None:
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=os.path.splitext(path)[1])
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_path(path) as tmp:
+        write(str(tmp))
 
 
 def trace(mod: DeployedPolicy) -> torch.jit.ScriptModule:

@@ -1,6 +1,6 @@
 """rsl_rl's OnPolicyRunner with the two things this project needs on top.
 
-- **Atomic checkpoints**: ``save`` writes ``path.tmp`` then ``os.replace``, so an interrupted run never leaves
+- **Atomic checkpoints**: ``save`` writes a temp file then ``os.replace``, so an interrupted run never leaves
   a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
 - **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/
   ``LOCAL_RANK`` from ``torchrun``; parameters broadcast, gradients all-reduced, logs and checkpoints on
@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import torch
 import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
+
+from dexmani_warp.atomic import atomic_path
 
 
 @dataclass(frozen=True)
@@ -87,18 +89,15 @@ class DexOnPolicyRunner(OnPolicyRunner):
             torch.cuda.set_device(info.local_rank)
 
     def save(self, path: str, infos: dict | None = None) -> None:
-        """Write the checkpoint atomically (``path.tmp`` then rename); rank 0 only."""
+        """Write the checkpoint atomically (temp file, then rename); rank 0 only."""
         if self.gpu_global_rank != 0:
             return
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
-        path = str(path)
-        pathlib.Path(path).parent.mkdir(parents=True, exist_ok=True)
-        tmp = path + ".tmp"
-        torch.save(saved, tmp)
-        os.replace(tmp, path)
-        self.logger.save_model(path, self.current_learning_iteration)
+        with atomic_path(path, suffix=".tmp") as tmp:
+            torch.save(saved, tmp)
+        self.logger.save_model(str(path), self.current_learning_iteration)
 
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")

@@ -1,0 +1,54 @@
+"""Atomic file writes: write a temp file in the target's folder, then ``os.replace`` it into place.
+
+An interrupted write never leaves a half-written file, and an existing file stays untouched until the new
+one is complete. Every writer in the project (checkpoints, priors, recordings, USD, manifests, JSON reports,
+plots) goes through :func:`atomic_path`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+
+@contextmanager
+def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success it replaces ``path``, on error it is removed.
+
+    ``suffix`` defaults to the target's own (some writers pick the format from it, e.g. savefig, np.savez).
+    The result gets the usual permissions (0666 minus the umask; mkstemp would leave 0600).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def atomic_write_text(path: str | os.PathLike, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def atomic_write_json(path: str | os.PathLike, obj, **dump_kw) -> None:
+    """``json.dump(obj, **dump_kw)`` to ``path`` atomically."""
+    atomic_write_text(path, json.dumps(obj, **dump_kw))
