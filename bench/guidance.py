@@ -146,17 +146,18 @@ def bench_vision(args, device, run) -> None:
 
 
 def bench_iteration(args, device) -> None:
-    """Wall time per rsl_rl iteration, PPO vs DexMani (same env, same PPO settings); guidance share."""
+    """Wall time per rsl_rl iteration, PPO vs DexMani (one env, same PPO settings); guidance share."""
     from dexmani_warp.tasks import make_env
     from rsl_rl.runners import OnPolicyRunner
 
     from dexmani_warp.rl.methods import MethodConfig, build_method
     from dexmani_warp.rl.ppo import ppo_preset
 
-    mcfg = MethodConfig(ppo=ppo_preset(args.preset))
+    env = make_env(args.task, args.hand, num_envs=args.iter_envs, device=str(device))
+    runs = [("ppo", 1), ("dexmani", 1)] + ([("dexmani", args.encode_every)] if args.encode_every > 1 else [])
     res = {}
-    for method in ("ppo", "dexmani"):
-        env = make_env(args.task, args.hand, num_envs=args.iter_envs, device=str(device))
+    for method, every in runs:
+        mcfg = MethodConfig(ppo=ppo_preset(args.preset), encode_every=every)
         prior = None if method == "ppo" else _prior(args.prior, "dexmani", device)[0]
         wenv, cfg = build_method(method, env, prior, mcfg)
         runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
@@ -179,16 +180,20 @@ def bench_iteration(args, device) -> None:
         runner.learn(args.iterations)
         if device.type == "cuda":
             torch.cuda.synchronize()
-        res[method] = ((time.perf_counter() - t) / args.iterations, spent[0] / args.iterations)
-        del runner, wenv, env
-    (tp, _), (td, tg) = res["ppo"], res["dexmani"]
+        res[(method, every)] = ((time.perf_counter() - t) / args.iterations, spent[0] / args.iterations)
+        del runner, wenv
+    mcfg = MethodConfig(ppo=ppo_preset(args.preset))
     print(
         f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
         f"steps/iter={mcfg.ppo.num_steps_per_env}"
     )
+    tp = res[("ppo", 1)][0]
     print(f"  PPO      {tp:8.3f} s / iteration")
-    share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
-    print(f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {share})")
+    for (method, every), (td, tg) in res.items():
+        if method == "ppo":
+            continue
+        share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
+        print(f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; encoder every {every}; {share})")
 
 
 def main(argv=None) -> None:
@@ -205,6 +210,9 @@ def main(argv=None) -> None:
     ap.add_argument("--vision-envs", type=int, default=0, help="envs for the vision benchmark (0 = skip)")
     ap.add_argument("--iterations", type=int, default=0, help="PPO vs DexMani rsl_rl iterations (0 = skip)")
     ap.add_argument("--iter-envs", type=int, default=8192, help="envs for the iteration benchmark")
+    ap.add_argument(
+        "--encode-every", type=int, default=4, help="also time DexMani with z every N steps (1 = skip)"
+    )
     ap.add_argument(
         "--preset", default="throughput", help="PPO preset of the iteration benchmark (rl/ppo.py)"
     )

@@ -3,6 +3,7 @@
     python bench/sim_throughput.py               # GPU: every hand on cap + every task on LEAP, N = 1k/4k/8k
     python bench/sim_throughput.py --quick              # CPU smoke: N = 2, LEAP, cap
     python bench/sim_throughput.py --hands leap --tasks cap rotate --sizes 8192 --out bench.json
+    python bench/sim_throughput.py --hands allegro shadow --tasks --sizes 8192   # hands on cap only
 
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone, physics env-steps/s,
@@ -65,8 +66,18 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int) 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="tiny CPU run (N=2, LEAP, cap, few steps)")
-    p.add_argument("--hands", nargs="+", default=None, help="hands on Unscrew Cap (default: all four)")
-    p.add_argument("--tasks", nargs="+", default=None, help="tasks on LEAP (default: cap rotate faucet)")
+    p.add_argument(
+        "--hands",
+        nargs="*",
+        default=None,
+        help="hands on Unscrew Cap (default: all four; empty: none)",
+    )
+    p.add_argument(
+        "--tasks",
+        nargs="*",
+        default=None,
+        help="tasks on LEAP (default: cap rotate faucet; empty: none)",
+    )
     p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
     p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
     p.add_argument("--device", default=None, help="default: cuda when available")
@@ -86,8 +97,8 @@ def main(argv=None) -> None:
             2,
         )
     else:
-        hands = a.hands or ["leap", "allegro", "shadow", "xhand"]
-        tasks = a.tasks or ["cap", "rotate", "faucet"]
+        hands = a.hands if a.hands is not None else ["leap", "allegro", "shadow", "xhand"]
+        tasks = a.tasks if a.tasks is not None else ["cap", "rotate", "faucet"]
         sizes, steps, warm = a.sizes or [1024, 4096, 8192], a.steps or 50, 5
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU (Warp cpu device)"
     print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions")

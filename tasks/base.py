@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import warnings
 
 import newton
 import numpy as np
@@ -106,6 +107,7 @@ class DexRotationEnv(VecEnv):
         self._step_ctr = torch.zeros(1, dtype=torch.int32, device=dev)
         self.stats = {k: torch.zeros((), **f32) for k in ("episodes", "successes", "angle", "exploded")}
         self._graph = None
+        self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
         self._init_task()
         with self._stream():
             self._reset_worlds(torch.ones(n, dtype=torch.bool, device=dev))
@@ -178,6 +180,11 @@ class DexRotationEnv(VecEnv):
         """Actions [N, D] in [-1, 1] -> joint targets [N, D] rad (linear onto the joint limits)."""
         return self._lo + 0.5 * (a.clamp(-1.0, 1.0) + 1.0) * (self._hi - self._lo)
 
+    @property
+    def graph_captured(self) -> bool:
+        """True once the substep loop replays as a captured graph (CUDA graph on GPU)."""
+        return self._graph is not None
+
     # ---- simulation -------------------------------------------------------------------------------------
     def _physics(self) -> None:
         for _ in range(self._substeps):
@@ -204,7 +211,7 @@ class DexRotationEnv(VecEnv):
 
     def _simulate(self) -> None:
         """One control step of physics + sensing; from the second call on, a replay of the captured graph."""
-        if not self.cfg.sim.use_graph:
+        if not self._use_graph:
             self._physics()
         elif self._graph is None:
             self._physics()  # eager first step: loads every kernel module and warms solver buffers
@@ -213,9 +220,20 @@ class DexRotationEnv(VecEnv):
             # does not redirect launches, so the side stream is also made current (it waits on torch's first)
             side = wp.Stream(dev) if dev.is_cuda else None
             scope = wp.ScopedStream(side, sync_enter=True) if side is not None else contextlib.nullcontext()
-            with scope, wp.ScopedCapture(device=dev, stream=side) as cap:
-                self._physics()  # recorded, not executed
-            self._graph = cap.graph
+            s0, s1 = self._s0, self._s1
+            try:
+                with scope, wp.ScopedCapture(device=dev, stream=side) as cap:
+                    self._physics()  # recorded, not executed
+                self._graph = cap.graph
+            except Exception as err:  # a failed capture must not end a training run: stay eager, loudly
+                self._s0, self._s1 = s0, s1
+                self._use_graph = False
+                warnings.warn(
+                    f"graph capture of the substep loop failed on {dev} ({type(err).__name__}: {err}); "
+                    "running the physics eagerly (slower)",
+                    RuntimeWarning,
+                    stacklevel=2,
+                )
         else:
             dev = self.model.device
             wp.capture_launch(self._graph, stream=wp.get_stream(dev) if dev.is_cuda else None)

@@ -90,6 +90,12 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--episode-length", type=int, default=None, help="control steps per episode (default: task's)"
     )
     p.add_argument("--seed", type=int, default=0, help="base seed; torchrun rank r uses seed + r")
+    p.add_argument(
+        "--encode-every",
+        type=int,
+        default=1,
+        help="control steps between frozen-encoder passes (default 1 = every step, as in the paper)",
+    )
     p.add_argument("--objects-root", default="", help="objects folder (default: assets_usd/objects)")
     return p.parse_args(argv)
 
@@ -179,7 +185,9 @@ def make_runner_class():
     return Runner
 
 
-def build_for_method(method: str, env, preset, run_name: str, prior_path=None, guidance="energy", seed=0):
+def build_for_method(
+    method: str, env, preset, run_name: str, prior_path=None, guidance="energy", seed=0, encode_every=1
+):
     """The one place that maps ``--method`` to (env the runner steps, rsl_rl runner config).
 
     ppo steps the task env itself; every other method steps a ``MethodEnv`` from
@@ -193,7 +201,12 @@ def build_for_method(method: str, env, preset, run_name: str, prior_path=None, g
 
     variant = PRIOR_VARIANT[method]
     prior = load_frozen_prior(prior_path, expect_variant=variant, device=env.device)
-    cfg = MethodConfig(ppo=preset, guidance=GuidanceConfig(mode=guidance, seed=seed), run_name=run_name)
+    cfg = MethodConfig(
+        ppo=preset,
+        guidance=GuidanceConfig(mode=guidance, seed=seed),
+        run_name=run_name,
+        encode_every=encode_every,
+    )
     return build_method(method, env, prior, cfg)
 
 
@@ -293,7 +306,9 @@ def main(argv=None) -> int:
         env_kw["episode_length"] = args.episode_length
     env = make_env(args.task, args.hand, num_envs, device, seed=args.seed + rank, **env_kw)
     run_name = f"{args.task}_{args.hand}_{tag}"
-    train_env, cfg = build_for_method(method, env, preset, run_name, prior_path, guidance, args.seed)
+    train_env, cfg = build_for_method(
+        method, env, preset, run_name, prior_path, guidance, args.seed, args.encode_every
+    )
     runner = make_runner_class()(train_env, cfg, log_dir=out if rank == 0 else None, device=device)
     curve, next_it = [], 0
     if args.resume:

@@ -37,6 +37,7 @@ class MethodConfig:
     lam_r: float = 0.5  # lambda_R: executed a = clip(a0 + lam_r * Δa)
     res_init_std: float = 0.3  # initial std of Δa (the residual mean starts at 0)
     camera: object | None = None  # vision.CameraConfig; None = defaults at the prior's image size
+    encode_every: int = 1  # control steps between encoder passes (WrapperConfig.encode_every)
     run_name: str = ""
 
 
@@ -81,6 +82,7 @@ def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, came
         residual=residual,
         lam_r=cfg.lam_r,
         use_encoder=name != "ppo",
+        encode_every=cfg.encode_every,
         manip="human" if uses_human else ("m_t" if name == "dexmani" else None),
         guidance=residual,
     )

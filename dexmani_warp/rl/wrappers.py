@@ -29,6 +29,7 @@ class WrapperConfig:
     residual: bool = False  # latent action [a0, Δa, b] executed as clip(a0 + lam_r Δa)
     lam_r: float = 0.5  # lambda_R, residual scale (Δa starts at 0: zero-initialised output layer)
     use_encoder: bool = False  # add group "z" from the frozen prior's encoder
+    encode_every: int = 1  # control steps between encoder passes (frames are still pushed every step)
     manip: str | None = None  # "m_t" | "human" | None: content of group "manip"
     guidance: bool = False  # add the flat "guidance" context group
     policy_group: str = "policy"  # the task env's actor group
@@ -39,6 +40,8 @@ class WrapperConfig:
             raise ValueError(f"WrapperConfig.manip: {self.manip!r} is not one of None, 'm_t', 'human'")
         if self.lam_r <= 0:
             raise ValueError(f"WrapperConfig.lam_r: must be > 0, got {self.lam_r}")
+        if int(self.encode_every) != self.encode_every or self.encode_every < 1:
+            raise ValueError(f"WrapperConfig.encode_every: must be an integer >= 1, got {self.encode_every}")
 
 
 class MethodEnv(VecEnv):
@@ -68,6 +71,8 @@ class MethodEnv(VecEnv):
         self.history = int(prior.config.history) if cfg.use_encoder else 0
         self._rgb_hist: torch.Tensor | None = None
         self._tac_hist: torch.Tensor | None = None
+        self._z: torch.Tensor | None = None  # last encoder output [N,Z]
+        self._frames = 0  # control steps observed (host counter: no sync)
         self._obs = self._observe(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
 
     # rsl_rl writes episode_length_buf (init_at_random_ep_len); keep it the env's own tensor
@@ -99,7 +104,12 @@ class MethodEnv(VecEnv):
             th = torch.cat([self._tac_hist[:, 1:], tac[:, None]], 1)
             self._rgb_hist = torch.where(reset[:, None, None, None, None], rgb[:, None].expand_as(rh), rh)
             self._tac_hist = torch.where(reset[:, None, None], tac[:, None].expand_as(th), th)
-        return self.prior.encode(self._rgb_hist, self._tac_hist)
+        # z is refreshed every encode_every steps for all envs at once (an env that just reset keeps the
+        # previous z for at most encode_every - 1 steps); encode_every = 1 is the paper's per-step encoder
+        if self._z is None or self._frames % self.cfg.encode_every == 0:
+            self._z = self.prior.encode(self._rgb_hist, self._tac_hist)
+        self._frames += 1
+        return self._z
 
     def _observe(self, reset: torch.Tensor) -> TensorDict:
         base = self.env.get_observations()

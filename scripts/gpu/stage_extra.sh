@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Stages the Python 3.12 wheels the GPU machine lacks beyond ../shared/device's three chunks (h5py, tqdm, scipy,
-# monalysa, yourdfpy, lxml, pillow) into .device/extra (git-ignored), with a take.sh that installs them into
-# /root/site and installs this project without dependencies. Carry it in a 4th device call:
-#   carry [".device/extra"]  command: bash .device/extra/take.sh && export PYTHONPATH=/root/site && <your run>
+# Stages the Python 3.12 wheels the GPU machine lacks beyond ../shared/device's three chunks (monalysa, yourdfpy:
+# its image already has h5py, tqdm, scipy, lxml, pillow) into .device/extra (git-ignored, ~50 kB), with a take.sh
+# that installs them into /root/site and installs this project without dependencies. Carry it with the 3rd chunk:
+#   carry [".device/part3", ".device/extra"]
+#   command: bash .device/part3/take.sh && bash .device/extra/take.sh && export PYTHONPATH=/root/site && <run>
 set -euo pipefail
 root=$(git rev-parse --show-toplevel)
 out="$root/.device/extra"
@@ -10,7 +11,7 @@ grep -qx '/.device/' "$root/.git/info/exclude" 2>/dev/null || echo '/.device/' >
 mkdir -p "$out"
 python3 -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
   --platform manylinux_2_28_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 --platform any \
-  -d "$out" h5py tqdm scipy monalysa yourdfpy lxml pillow
+  -d "$out" monalysa yourdfpy
 cat > "$out/take.sh" <<'TAKE'
 #!/usr/bin/env bash
 set -euo pipefail

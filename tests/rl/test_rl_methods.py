@@ -62,3 +62,21 @@ def test_wrong_prior_variant_is_a_clear_error(allegro_model):
         build_method("dexmani", env, tiny_frozen_prior("vtm"))
     with pytest.raises(ValueError, match="must be one of"):
         build_method("sac", env, None)
+
+
+def test_encode_every_refreshes_z_on_schedule(allegro_model):
+    env = FakeRotationEnv(allegro_model)
+    prior = tiny_frozen_prior("dexmani")
+    calls = []
+    encode = prior.encode
+    prior.encode = lambda rgb, tac: calls.append(rgb.shape) or encode(rgb, tac)
+    wenv, _ = build_method("dexmani", env, prior, MethodConfig(ppo=SMALL, encode_every=3))
+    z0 = wenv.get_observations()["z"].clone()
+    zs = []
+    for _ in range(6):
+        obs, *_ = wenv.step(torch.zeros(env.num_envs, wenv.num_actions))
+        zs.append(obs["z"].clone())
+    assert len(calls) == 3  # observations 0, 3 and 6 of 7
+    assert torch.equal(zs[0], z0) and torch.equal(zs[1], z0)  # held between passes
+    with pytest.raises(ValueError, match="encode_every"):
+        build_method("dexmani", env, prior, MethodConfig(ppo=SMALL, encode_every=0))
