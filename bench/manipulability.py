@@ -173,7 +173,7 @@ def main(argv=None) -> None:
             f"{r['B']:>6} {r['K']:>3} {r['D']:>3} | {r['api']:8.3f} {r['kernel']:9.3f} {graph} | "
             f"{rate:22.3e} | {r['m_t']:7.3f}"
         )
-    target = [r for r in rows if r["B"] == 8192 and r["K"] == 9]
+    target = [r for r in rows if r["B"] == 8192 and r["K"] == 9 and "graph" in r]  # the target is a GPU one
     for r in target:
         best = r.get("graph", r["kernel"])
         verdict = "met" if best <= 1.0 else "missed"

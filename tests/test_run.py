@@ -123,9 +123,11 @@ def test_baselines_train_and_evaluate(tmp_path, method):
     prior = _tiny_prior(tmp_path / f"{method}.pt", method)
     out = tmp_path / method
     argv = ["--method", method, "--prior", prior, *TINY, "--out", str(out), "--iterations", "1"]
-    assert run.main([*argv, "--eval-envs", "2"]) == 0
+    assert run.main([*argv, "--eval-envs", "2", "--eval-policy", "both"]) == 0
     ev = json.load(open(out / "eval.json"))
     assert ev["method"]["method"] == method and ev["unseen"]["episodes"] == 2
+    assert (ev["seen"]["policy"], ev["seen_sampled"]["policy"]) == ("mean", "sample")
+    assert ev["unseen_sampled"]["episodes"] == 2
     assert ev["method"]["guidance"] == ("energy" if method == "vta-e" else None)
     actor = torch.load(out / "checkpoint.pt", weights_only=False)["actor_state_dict"]
     assert ("log_stdr" in actor) == (method == "vta-e")

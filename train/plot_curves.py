@@ -6,18 +6,28 @@ python train/plot_curves.py runs/cap_leap_ppo [runs/other ...] --out curves.png
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
 
 from dexmani_warp.atomic import atomic_path
 
 
-def load_curve(run_dir: str) -> list[dict]:
-    """Rows of ``<run_dir>/curve.json`` (a curve.json path is accepted too)."""
-    path = run_dir if run_dir.endswith(".json") else os.path.join(run_dir, "curve.json")
+def load_curve(run: str) -> list[dict]:
+    """Rows of ``<run>/curve.json`` (else ``<run>/curve.csv``); a curve .json or .csv path is accepted too."""
+    if run.endswith((".json", ".csv")):
+        path = run
+    else:
+        path = os.path.join(run, "curve.json")
+        if not os.path.exists(path) and os.path.exists(os.path.join(run, "curve.csv")):
+            path = os.path.join(run, "curve.csv")
     if not os.path.exists(path):
         raise SystemExit(f"{path}: not found (train/run.py writes it after each checkpoint)")
-    rows = json.load(open(path))
+    if path.endswith(".csv"):
+        with open(path, newline="") as f:
+            rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    else:
+        rows = json.load(open(path))
     for k in ("env_steps", "success_rate", "mean_angle"):
         if not rows or k not in rows[0]:
             raise SystemExit(f"{path}: expected rows with field {k!r}")
@@ -35,7 +45,7 @@ def plot(runs: list[str], out: str, title: str = "") -> None:
     for r in runs:
         rows = load_curve(r)
         x = [row["env_steps"] for row in rows]
-        label = os.path.basename(os.path.normpath(r))
+        label = os.path.splitext(os.path.basename(os.path.normpath(r)))[0]
         a1.plot(x, [row["success_rate"] for row in rows], label=label)
         a2.plot(x, [row["mean_angle"] for row in rows], label=label)
     a1.set(xlabel="env-steps", ylabel="success rate", ylim=(-0.02, 1.02), title="success (≥ 2π)")
@@ -54,7 +64,7 @@ def plot(runs: list[str], out: str, title: str = "") -> None:
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+", help="run folders (or curve.json files)")
+    p.add_argument("runs", nargs="+", help="run folders (or curve.json / curve.csv files)")
     p.add_argument("--out", default="curves.png")
     p.add_argument("--title", default="")
     a = p.parse_args(argv)

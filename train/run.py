@@ -87,6 +87,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--eval-envs", type=int, default=None, help="worlds per split in the final evaluation")
     p.add_argument("--no-eval", action="store_true", help="skip the final evaluation")
     p.add_argument(
+        "--eval-policy",
+        choices=["mean", "sample", "both"],
+        default="mean",
+        help="evaluate the policy's mean action (default), actions sampled as in training, or both",
+    )
+    p.add_argument(
         "--episode-length", type=int, default=None, help="control steps per episode (default: task's)"
     )
     p.add_argument("--seed", type=int, default=0, help="base seed; torchrun rank r uses seed + r")
@@ -376,20 +382,25 @@ def main(argv=None) -> int:
         return 0
     policy = runner.get_inference_policy(device=device)
     n_eval = args.eval_envs or (4 if device == "cpu" else 256)
-    results = {
-        s: evaluate(
-            policy, train_env, args.task, args.hand, s, n_eval, device, seed=args.seed + 1000, **env_kw
-        )
-        for s in ("seen", "unseen")
-    }
+    modes = ["mean", "sample"] if args.eval_policy == "both" else [args.eval_policy]
+    results = {}
+    for mode in modes:
+        act = policy if mode == "mean" else (lambda o: policy(o, stochastic_output=True))
+        for s in ("seen", "unseen"):
+            key = s if mode == "mean" else f"{s}_sampled"
+            results[key] = evaluate(
+                act, train_env, args.task, args.hand, s, n_eval, device, seed=args.seed + 1000, **env_kw
+            )
+            results[key]["policy"] = mode
     used = {"method": method, "guidance": guidance if method in GUIDED else None, "prior": prior_path}
     results["method"] = used
     atomic_write(os.path.join(out, "eval.json"), json.dumps(results, indent=1))
-    for s in ("seen", "unseen"):
-        r = results[s]
+    for key, r in results.items():
+        if key == "method":
+            continue
         print(
-            f"[eval] {s}: success rate {r['success_rate']:.3f} mean angle {r['mean_angle']:.2f} rad "
-            f"over {r['episodes']} episodes"
+            f"[eval] {r['split']} ({r['policy']} action): success rate {r['success_rate']:.3f} "
+            f"mean angle {r['mean_angle']:.2f} rad over {r['episodes']} episodes"
         )
     return 0
 

@@ -1,0 +1,45 @@
+"""train/plot_curves.py: curve.json and curve.csv inputs, PNG output, clear error for a missing run."""
+
+import importlib.util
+import json
+import os
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _load():
+    path = os.path.join(ROOT, "train", "plot_curves.py")
+    spec = importlib.util.spec_from_file_location("plot_curves", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_json_and_csv_curves_plot(tmp_path):
+    pc = _load()
+    rows = [{"env_steps": 100 * i, "success_rate": 0.1 * i, "mean_angle": 0.5 * i} for i in range(4)]
+    (tmp_path / "a").mkdir()
+    (tmp_path / "a" / "curve.json").write_text(json.dumps(rows))
+    csv_path = tmp_path / "b.csv"
+    csv_path.write_text("iteration,env_steps,success_rate,mean_angle\n1,10,0.0,0.3\n2,20,0.5,3.1\n")
+    assert pc.load_curve(str(csv_path))[1] == {
+        "iteration": 2.0,
+        "env_steps": 20.0,
+        "success_rate": 0.5,
+        "mean_angle": 3.1,
+    }
+    out = tmp_path / "c.png"
+    pc.main([str(tmp_path / "a"), str(csv_path), "--out", str(out)])
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_missing_or_malformed_curve_names_the_file(tmp_path):
+    pc = _load()
+    with pytest.raises(SystemExit, match="curve.json: not found"):
+        pc.load_curve(str(tmp_path))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("iteration,env_steps\n1,10\n")
+    with pytest.raises(SystemExit, match="bad.csv: expected rows with field 'success_rate'"):
+        pc.load_curve(str(bad))
