@@ -12,37 +12,14 @@ Target (DESIGN.md): whole guidance <= 1 ms per control step at 8192 envs on an H
 from __future__ import annotations
 
 import argparse
-import statistics
 import time
 
 import torch
+from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
 
 
 def _timer(device: torch.device):
-    if device.type == "cuda":
-
-        def run(fn, steps):
-            out = []
-            for _ in range(steps):
-                a, b = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
-                a.record()
-                fn()
-                b.record()
-                torch.cuda.synchronize()
-                out.append(a.elapsed_time(b))
-            return statistics.median(out)
-
-        return run
-
-    def run_cpu(fn, steps):
-        out = []
-        for _ in range(steps):
-            t = time.perf_counter()
-            fn()
-            out.append(1e3 * (time.perf_counter() - t))
-        return statistics.median(out)
-
-    return run_cpu
+    return lambda fn, steps: median_ms(fn, device, steps)
 
 
 def _prior(path: str | None, variant: str, device):

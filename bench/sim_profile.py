@@ -14,30 +14,9 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import statistics
-import time
 
 import torch
-
-
-def _timer(device: torch.device, steps: int):
-    def run(fn) -> float:
-        out = []
-        for _ in range(steps):
-            if device.type == "cuda":
-                a, b = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
-                a.record()
-                fn()
-                b.record()
-                torch.cuda.synchronize()
-                out.append(a.elapsed_time(b))
-            else:
-                t = time.perf_counter()
-                fn()
-                out.append(1e3 * (time.perf_counter() - t))
-        return statistics.median(out)
-
-    return run
+from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
 
 
 def _graph(fn, device):
@@ -82,7 +61,10 @@ def main(argv=None) -> None:
         env.solver.step(env._s0, env._s1, env.control, env._contacts, dt, observables=env.forces.observables)
 
     stream = env._stream if device.type == "cuda" else contextlib.nullcontext
-    run = _timer(device, a.steps)
+
+    def run(fn):
+        return median_ms(fn, device, a.steps)
+
     parts = [
         ("collide (1 pass)", _graph(lambda: env._pipe.collide(env._s0, env._contacts), device), sub),
         ("MuJoCo-Warp solver.step (1 substep)", _graph(solver_step, device), sub),

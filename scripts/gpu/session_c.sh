@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # GPU session C, in three device calls on one warm machine (each call <= 10 min; logs stay in runs/gpu_c there):
-#   OUT=$OUT bash scripts/gpu/session_c.sh bench     GPU tests, kernel + sim + guidance benchmarks (alone on the
-#                                                    GPU), then starts the trainings in the background (setsid)
+#   OUT=$OUT bash scripts/gpu/session_c.sh bench     GPU tests, kernel, guidance, step-profile and sim benchmarks
+#                                                    (alone on the GPU), then starts the trainings detached (setsid)
 #   OUT=$OUT bash scripts/gpu/session_c.sh wait      follows the trainings (PPO and DexMani on LEAP + cap side by
 #                                                    side, the four baseline priors) for up to WAIT_S seconds
-#   OUT=$OUT bash scripts/gpu/session_c.sh collect   waits for them to end, the remaining throughput grid, tars
+#   OUT=$OUT bash scripts/gpu/session_c.sh collect   waits for them to end, the remaining throughput grid, the dt
+#                                                    check at scale, tars
 # Ran on an NVIDIA H100 80GB on 2026-12-13 (docs/results/h100_2026-12-13). Lessons kept in this version: each
 # call re-sends the working tree and deletes untracked files the tree lacks (so priors are packed from
 # runs/prior/<v>/frozen.pt, not from the package folder); no sleep may run past WAIT_S; the first kernel compile
@@ -57,6 +58,8 @@ bench)
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 \
     --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | grep -v "^Module" \
     | grep -v "^ \|^)\|Model:\|MLP\|Linear\|ELU"
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 \
+    | tee "$LOG/sim_profile.txt" | grep -v "^Module"
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_throughput.py --hands leap --tasks cap \
     --sizes 1024 4096 8192 --steps 20 --out "$LOG/sim.json" 2>&1 | tee "$LOG/sim_leap_cap.txt" | grep -v "^Module"
   setsid nohup bash "$0" _trainings > "$LOG/trainings.log" 2>&1 < /dev/null &
@@ -75,6 +78,8 @@ collect)
     --tasks --sizes 8192 4096 1024 --steps 20 --out "$LOG/sim.json" 2>&1 | tee "$LOG/sim_hands.txt" | grep -v "^Module"
   [ "$(left)" -gt 90 ] && timeout "$(left)" python bench/sim_throughput.py --hands --tasks rotate faucet \
     --sizes 8192 4096 1024 --steps 20 --out "$LOG/sim.json" 2>&1 | tee "$LOG/sim_tasks.txt" | grep -v "^Module"
+  [ "$(left)" -gt 90 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
+    --dts 120 240 480 --ref 960 2>&1 | tee "$LOG/dt_accuracy.txt" | grep -v "^Module"
   pack
   ;;
 *) echo "usage: session_c.sh {bench|wait|collect}"; exit 2 ;;
