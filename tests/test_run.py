@@ -15,6 +15,9 @@ import torch
 torch.set_num_threads(1)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 RUN = ROOT / "train" / "run.py"
+sys.path.insert(0, str(ROOT / "tests" / "rl"))  # the RL tests' small prior helpers
+from rl_priors import tiny_frozen_prior  # noqa: E402
+
 TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-length", "6", "--save-every", "1"]
 
 
@@ -26,25 +29,11 @@ def _load():
 
 
 def _tiny_prior(path, variant: str = "dexmani") -> str:
-    """A real frozen prior file (random weights) at test size: 32 px, history 2, width 24."""
-    from dexmani_warp.prior import FrozenPrior, export_frozen, make_config
+    """A real frozen prior file (random weights) at test size (``tests/rl/rl_priors.tiny_frozen_prior``)."""
+    from dexmani_warp.prior import export_frozen
 
-    cfg = make_config(
-        variant=variant,
-        image_size=32,
-        history=2,
-        dim=24,
-        heads=2,
-        depth=1,
-        decoder_dim=24,
-        decoder_heads=2,
-        context_hidden=32,
-        energy_hidden=32,
-        amp=False,
-    )
-    torch.manual_seed(0)
-    prior = FrozenPrior(cfg).eval()
-    prior.cfg = cfg  # export_frozen reads model.cfg
+    prior = tiny_frozen_prior(variant)
+    prior.cfg = prior.config  # export_frozen reads model.cfg
     export_frozen(prior, path)
     return str(path)
 
