@@ -3,17 +3,26 @@
     python bench/sim_profile.py                          # LEAP + cap, 8192 envs, CUDA
     python bench/sim_profile.py --hand shadow --envs 4096
     python bench/sim_profile.py --device cpu --envs 2 --steps 2   # CPU smoke run
+    python bench/sim_profile.py --sim dt=1/120 iterations=10     # SimCfg overrides (field=value)
 
 Parts: one collision pass (``CollisionPipeline.collide``), one MuJoCo-Warp substep (``solver.step``), the
 contact sensor update, fingertip FK + Jacobians, the whole captured physics graph (all substeps + sensing),
 then the torch side of ``env.step`` (tactile + m_t, rewards and resets, observations). On CUDA each Warp part
 is captured into its own graph and replayed, so launch overhead is excluded as it is in the env's graph.
+It also prints the contacts and constraint rows per world (mean / max over worlds, against ``nconmax`` /
+``njmax``), the host time to issue one ``env.step`` (if it is close to the step's GPU time the step is
+bound by Python, not by the GPU) and the host synchronisations inside one step (torch's sync debug mode).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import statistics
+import time
+import warnings
+
+import numpy as np
 
 import torch
 from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
@@ -40,14 +49,17 @@ def main(argv=None) -> None:
     ap.add_argument("--envs", type=int, default=8192)
     ap.add_argument("--steps", type=int, default=10, help="timed repetitions per part (median reported)")
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--trace", default="", help="also profile 3 env.steps (torch.profiler + CUPTI): print the "
+                    "top GPU kernels and write a Chrome trace to this file")
+    ap.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
-    from dexmani_warp.tasks import make_env
-
     from dexmani_warp.interop import normalize_device
+    from dexmani_warp.tasks import make_env
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
     device = normalize_device(a.device)
-    env = make_env(a.task, a.hand, a.envs, str(device))
+    env = make_env(a.task, a.hand, a.envs, str(device), sim=sim_cfg_from_strings(a.sim))
     gen = torch.Generator(device=device).manual_seed(0)
     act = torch.rand(a.envs, env.num_actions, generator=gen, device=device) * 2 - 1
     for _ in range(3):  # eager step, capture, one replay
@@ -56,6 +68,11 @@ def main(argv=None) -> None:
         torch.cuda.synchronize()  # the parts below are captured on other streams
     dt, sub = env.cfg.sim.dt, env.cfg.sim.substeps
     n_contacts = int(env._contacts.rigid_contact_count.numpy()[0])
+    rows = contacts = None
+    if hasattr(env.solver, "mjw_data"):
+        rows = env.solver.mjw_data.nefc.numpy()
+        w = env.model.shape_world.numpy()[env._contacts.rigid_contact_shape0.numpy()[:n_contacts]]
+        contacts = np.bincount(np.maximum(w, 0), minlength=a.envs)
 
     def solver_step():
         env.solver.step(env._s0, env._s1, env.control, env._contacts, dt, observables=env.forces.observables)
@@ -77,13 +94,55 @@ def main(argv=None) -> None:
     ]
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else "CPU"
     print(f"device: {name} | task={a.task} hand={a.hand} envs={a.envs} dt=1/{round(1 / dt)} substeps={sub}")
+    sim = env.cfg.sim
+    print(f"SimCfg: {sim}")
     print(f"rigid contacts in the last step: {n_contacts} ({n_contacts / a.envs:.1f} per world)")
+    if rows is not None:
+        print(
+            f"per world: contacts mean {contacts.mean():.1f} max {contacts.max()} (nconmax {sim.nconmax}); "
+            f"constraint rows mean {rows.mean():.1f} max {rows.max()} (njmax {sim.njmax}); "
+            f"contact buffer {env._contacts.rigid_contact_max} slots"
+        )
+    host = []
+    for _ in range(a.steps):
+        t = time.perf_counter()
+        env.step(act)
+        host.append(1e3 * (time.perf_counter() - t))
+    if device.type == "cuda":
+        torch.cuda.synchronize()
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            torch.cuda.set_sync_debug_mode("warn")
+            env.step(act)
+            torch.cuda.set_sync_debug_mode("default")
+        syncs = [str(c.message).splitlines()[0] for c in caught if "synchroniz" in str(c.message)]
+        print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
+    print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, no sync)")
     print(f"{'part':44s} {'ms':>9} {'x per step':>10} {'ms per control step':>20}")
     with stream():
         for label, fn, times in parts:
             ms = run(fn)
             per = f"{ms * times:20.2f}" if times else f"{ms:20.2f}"
             print(f"{label:44s} {ms:9.3f} {times or 1:>10} {per}", flush=True)
+    if a.trace:
+        trace(env, act, device, a.trace)
+
+
+def trace(env, act, device, path: str, steps: int = 3) -> None:
+    """GPU kernels of ``steps`` env.steps by total time (CUDA graph replays included), Chrome trace at ``path``."""
+    from torch.profiler import ProfilerActivity, profile
+
+    acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if device.type == "cuda" else [])
+    with profile(activities=acts) as prof:
+        for _ in range(steps):
+            env.step(act)
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+    key = "self_device_time_total" if device.type == "cuda" else "self_cpu_time_total"
+    print(f"top kernels / ops over {steps} env.steps (sorted by {key}):")
+    print(prof.key_averages().table(sort_by=key, row_limit=30, max_name_column_width=70))
+    prof.export_chrome_trace(path)
+    print(f"chrome trace: {path}")
 
 
 if __name__ == "__main__":

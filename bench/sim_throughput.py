@@ -4,6 +4,7 @@
     python bench/sim_throughput.py --quick              # CPU smoke: N = 2, LEAP, cap
     python bench/sim_throughput.py --hands leap --tasks cap rotate --sizes 8192 --out bench.json
     python bench/sim_throughput.py --hands allegro shadow --tasks --sizes 8192   # hands on cap only
+    python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --sim dt=1/120 njmax=64
 
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone, physics env-steps/s,
@@ -22,13 +23,17 @@ import torch
 from dexmani_warp.atomic import atomic_write_json
 
 
-def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int) -> dict:
-    """Build one env and time ``steps`` control steps after ``warmup`` (graph capture happens in warm-up)."""
+def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, sim: tuple = ()) -> dict:
+    """Build one env and time ``steps`` control steps after ``warmup`` (graph capture happens in warm-up).
+
+    ``sim``: ``SimCfg`` overrides as ``field=value`` strings (``dt=1/120``).
+    """
     import warp as wp
     from dexmani_warp.tasks import make_env
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
     t0 = time.perf_counter()
-    env = make_env(task, hand, n, device)
+    env = make_env(task, hand, n, device, sim=sim_cfg_from_strings(sim))
     build = time.perf_counter() - t0
     gen = torch.Generator(device=device).manual_seed(0)
     acts = [torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
@@ -60,6 +65,7 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int) 
         "ms_per_control_step": 1e3 * full / steps,
         "build_s": build,
         "exploded": int(stats["exploded"]),
+        "sim": list(sim),
     }
 
 
@@ -81,6 +87,7 @@ def main(argv=None) -> None:
     p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
     p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
     p.add_argument("--device", default=None, help="default: cuda when available")
+    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)")
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -101,7 +108,7 @@ def main(argv=None) -> None:
         tasks = a.tasks if a.tasks is not None else ["cap", "rotate", "faucet"]
         sizes, steps, warm = a.sizes or [1024, 4096, 8192], a.steps or 50, 5
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU (Warp cpu device)"
-    print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions")
+    print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions | sim {a.sim}")
     combos = [(h, "cap") for h in hands] + [("leap", t) for t in tasks if t != "cap" or "leap" not in hands]
     print(
         "| hand | task | N | control env-steps/s | physics-only control/s | physics env-steps/s "
@@ -111,7 +118,7 @@ def main(argv=None) -> None:
     rows = []
     for hand, task in combos:
         for n in sizes:
-            r = measure(task, hand, n, device, steps, warm)
+            r = measure(task, hand, n, device, steps, warm, tuple(a.sim))
             rows.append({**r, "device": name})
             print(
                 f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "

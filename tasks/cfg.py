@@ -22,7 +22,18 @@ class SimCfg:
     contact_gap: float = 0.01  # collision gap [m] (Newton default 0.1 m is far too large)
     friction: float = 1.0  # shape friction coefficient of hand and object
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
+    rigid_contact_max: int = -1  # Newton contact buffer: -1 = the solver's capacity (nconmax per world), 0 = Newton's estimate
+    broad_phase: str = ""  # "" = Newton's choice (explicit pair list) | nxn | sap | explicit
+    hand_table_contacts: bool = True  # False: drop the hand-table shape pairs (explicit broad phase only)
     explode_speed: float = 100.0  # |qd| above this [rad/s or m/s] marks a world as exploded
+
+    def __post_init__(self) -> None:
+        if self.broad_phase not in ("", "nxn", "sap", "explicit"):
+            raise ValueError(f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}")
+        if not self.hand_table_contacts and self.broad_phase not in ("", "explicit"):
+            raise ValueError("SimCfg.hand_table_contacts=False needs the explicit broad phase (broad_phase='')")
+        if self.rigid_contact_max < -1:
+            raise ValueError(f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}")
 
     @property
     def substeps(self) -> int:
@@ -127,3 +138,31 @@ class TaskCfg:
                 f"TaskCfg.reward: task {self.task!r} needs {want.__name__}, got {type(self.reward).__name__}"
             )
         self.sim.substeps  # noqa: B018 - validates dt against the control rate
+
+
+def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:
+    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=10``, ...)."""
+    from dataclasses import fields
+
+    types = {f.name: f.type for f in fields(SimCfg)}
+    kw = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or key not in types:
+            raise ValueError(f"--sim {item!r}: expected field=value with field one of {sorted(types)}")
+        kind = types[key]
+        try:
+            if kind == "bool":
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(text)
+                kw[key] = text.lower() in ("true", "1")
+            elif kind == "int":
+                kw[key] = int(text)
+            elif kind == "float":
+                num, _, den = text.partition("/")
+                kw[key] = float(num) / float(den) if den else float(num)
+            else:
+                kw[key] = text
+        except ValueError:
+            raise ValueError(f"--sim {item!r}: {text!r} is not a valid {kind} for SimCfg.{key}") from None
+    return SimCfg(**kw)
