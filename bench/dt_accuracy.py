@@ -1,13 +1,15 @@
-"""Accuracy of the physics step dt against a finer reference, on the task environment itself.
+"""Accuracy of the physics step dt (and of other SimCfg settings) against a finer reference, on the task env.
 
     python bench/dt_accuracy.py --quick                 # CPU: N = 4, 30 control steps, LEAP cap
     python bench/dt_accuracy.py --num-envs 256 --steps 100 --dts 120 240 480 --ref 960
+    python bench/dt_accuracy.py --dts 240 --variants contact_gap=0.005 contact_gap=0.005,iterations=10
 
 Every dt runs the same worlds from the same initial state under the same smooth random action sequence
 (20 Hz targets, low-pass filtered), with observation and tactile noise off. Against the reference dt it
 reports the cap angle error (median and 90th percentile |θ - θ_ref| over worlds at the end), the fingertip
 normal-force error (RMS over time, worlds and fingers, and the reference's RMS force for scale), the
-agreement of the binary contacts (0.01 N), and the control rate on this device.
+agreement of the binary contacts (0.01 N), and the control rate on this device. Each ``--variants`` entry
+(comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same reference.
 """
 
 from __future__ import annotations
@@ -18,17 +20,17 @@ import time
 import torch
 
 
-def rollout(task: str, hand: str, n: int, device: str, dt: float, actions: torch.Tensor) -> dict:
-    """Angles [T, N], normal forces [T, N, 5] and wall seconds for one dt."""
+def rollout(task: str, hand: str, n: int, device: str, sim, actions: torch.Tensor) -> dict:
+    """Angles [T, N], normal forces [T, N, 5] and wall seconds for one ``SimCfg``."""
     import warp as wp
-    from dexmani_warp.tasks import ObsCfg, SimCfg, make_env
+    from dexmani_warp.tasks import ObsCfg, make_env
 
     env = make_env(
         task,
         hand,
         n,
         device,
-        sim=SimCfg(dt=dt),
+        sim=sim,
         obs=ObsCfg(enable_noise=False),
         episode_length=actions.shape[0] + 10,
         seed=0,
@@ -60,6 +62,7 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=100, help="control steps (20 Hz)")
     p.add_argument("--dts", type=float, nargs="+", default=[120, 240, 480], help="physics rates [Hz] to test")
     p.add_argument("--ref", type=float, default=960, help="reference physics rate [Hz]")
+    p.add_argument("--variants", nargs="*", default=[], metavar="F=V[,F=V]", help="SimCfg override sets")
     p.add_argument("--quick", action="store_true", help="N=4, 30 steps, dts 120 240 vs 480 (CPU)")
     p.add_argument("--device", default=None)
     a = p.parse_args(argv)
@@ -81,20 +84,24 @@ def main(argv=None) -> None:
     print(
         f"device: {name} | {a.task} on {a.hand}, N={a.num_envs}, {a.steps} control steps, ref dt=1/{a.ref:g}"
     )
-    ref = rollout(a.task, a.hand, a.num_envs, device, 1.0 / a.ref, actions)
+    from dexmani_warp.tasks.cfg import SimCfg, sim_cfg_from_strings
+
+    ref = rollout(a.task, a.hand, a.num_envs, device, SimCfg(dt=1.0 / a.ref), actions)
     f_ref = ref["force"]
+    rows = [(f"1/{hz:g}", SimCfg(dt=1.0 / hz)) for hz in a.dts]
+    rows += [(v, sim_cfg_from_strings(v.split(","))) for v in a.variants]
     print(
-        "| dt | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] | ref force RMS [N] | "
+        "| dt / settings | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] | ref force RMS [N] | "
         "contact agreement | control env-steps/s | exploded |"
     )
     print("|---|---|---|---|---|---|---|---|")
-    for hz in [*a.dts, a.ref]:
-        r = ref if hz == a.ref else rollout(a.task, a.hand, a.num_envs, device, 1.0 / hz, actions)
+    for label, sim in [*rows, (f"1/{a.ref:g} (reference)", None)]:
+        r = ref if sim is None else rollout(a.task, a.hand, a.num_envs, device, sim, actions)
         err = (r["theta"][-1] - ref["theta"][-1]).abs()
         f_err = ((r["force"] - f_ref) ** 2).mean().sqrt()
         agree = ((r["force"] > 0.01) == (f_ref > 0.01)).float().mean()
         print(
-            f"| 1/{hz:g} | {err.median():.4f} | {err.quantile(0.9):.4f} | {f_err:.4f} | "
+            f"| {label} | {err.median():.4f} | {err.quantile(0.9):.4f} | {f_err:.4f} | "
             f"{(f_ref**2).mean().sqrt():.4f} | {agree:.3f} | {r['rate']:,.0f} | {int(r['exploded'])} |",
             flush=True,
         )

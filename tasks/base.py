@@ -48,7 +48,7 @@ class DexRotationEnv(VecEnv):
         _quiet_linesearch(self.solver)
         self._s0, self._s1, self.control = self.model.state(), self.model.state(), self.model.control()
         newton.eval_fk(self.model, self.model.joint_q, self.model.joint_qd, self._s0)
-        self._pipe = make_collision_pipeline(self.model, self.solver, sim, sc.hand_art)
+        self._pipe = make_collision_pipeline(self.model, self.solver, sim)
         self._contacts = self._pipe.contacts()
         self.forces = FingertipForces(
             self.model, self.solver, self._contacts, sc.tactile_body, sc.object_body
@@ -399,13 +399,12 @@ def make_solver(model: newton.Model, sim) -> newton.solvers.SolverMuJoCo:
     )
 
 
-def make_collision_pipeline(model: newton.Model, solver, sim, hand_art: np.ndarray) -> newton.CollisionPipeline:
-    """Newton's collision pipeline sized and filtered by ``sim`` (a ``SimCfg``); ``hand_art`` [N] articulations.
+def make_collision_pipeline(model: newton.Model, solver, sim) -> newton.CollisionPipeline:
+    """Newton's collision pipeline sized by ``sim`` (a ``SimCfg``).
 
     ``rigid_contact_max=-1`` sizes the contact buffer to what the solver can take (``nconmax`` per world):
-    Newton's own estimate is ~2.6k slots per world here, and kernels launched over the whole buffer (the
-    contact sensor) pay for every slot. ``hand_table_contacts=False`` drops the pairs of hand shapes with the
-    static table from the explicit pair list.
+    Newton's own estimate is ~2.6k slots per world here (21.7 M, 2 GB at 8192 LEAP worlds), and kernels
+    launched over the whole buffer (the contact sensor) pay for every slot.
     """
     kw = {"soft_contact_max": 0}
     if sim.rigid_contact_max == -1:
@@ -414,16 +413,6 @@ def make_collision_pipeline(model: newton.Model, solver, sim, hand_art: np.ndarr
         kw["rigid_contact_max"] = sim.rigid_contact_max
     if sim.broad_phase:
         kw["broad_phase"] = sim.broad_phase
-    if not sim.hand_table_contacts:
-        starts, child = model.articulation_start.numpy(), model.joint_child.numpy()
-        on_hand = np.zeros(model.body_count + 1, dtype=bool)  # last entry: body -1 (static shapes)
-        for a in hand_art:
-            on_hand[child[starts[a] : starts[a + 1]]] = True
-        pairs = model.shape_contact_pairs.numpy().reshape(-1, 2)
-        body = model.shape_body.numpy()[pairs]  # [P, 2], -1 = static (table)
-        hand = on_hand[body]
-        keep = ~((body[:, 0] < 0) & hand[:, 1] | (body[:, 1] < 0) & hand[:, 0])
-        kw["shape_pairs_filtered"] = wp.array(pairs[keep], dtype=wp.vec2i, device=model.device)
     return newton.CollisionPipeline(model, **kw)
 
 

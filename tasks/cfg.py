@@ -19,19 +19,16 @@ class SimCfg:
     integrator: str = "implicitfast"
     njmax: int = 200  # constraint rows per world
     nconmax: int = 100  # contact points per world
-    contact_gap: float = 0.01  # collision gap [m] (Newton default 0.1 m is far too large)
+    contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
     friction: float = 1.0  # shape friction coefficient of hand and object
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
-    rigid_contact_max: int = -1  # Newton contact buffer: -1 = the solver's capacity (nconmax per world), 0 = Newton's estimate
+    rigid_contact_max: int = -1  # contact buffer: -1 = the solver's capacity (nconmax per world), 0 = Newton's estimate
     broad_phase: str = ""  # "" = Newton's choice (explicit pair list) | nxn | sap | explicit
-    hand_table_contacts: bool = True  # False: drop the hand-table shape pairs (explicit broad phase only)
     explode_speed: float = 100.0  # |qd| above this [rad/s or m/s] marks a world as exploded
 
     def __post_init__(self) -> None:
         if self.broad_phase not in ("", "nxn", "sap", "explicit"):
             raise ValueError(f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}")
-        if not self.hand_table_contacts and self.broad_phase not in ("", "explicit"):
-            raise ValueError("SimCfg.hand_table_contacts=False needs the explicit broad phase (broad_phase='')")
         if self.rigid_contact_max < -1:
             raise ValueError(f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}")
 

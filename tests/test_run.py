@@ -102,7 +102,8 @@ def test_dexmani_trains_and_evaluates_through_its_wrapper(tmp_path, monkeypatch)
     ev = json.load(open(os.path.join(out, "eval.json")))
     assert ev["method"] == {"method": "dexmani", "guidance": "energy", "prior": prior}
     assert ev["seen"]["episodes"] == ev["unseen"]["episodes"] == 2
-    assert [e.cfg.split for e in stepped] == ["seen", "unseen"]  # both evaluation splits went through rewrap
+    # both splits went through rewrap, once per evaluated policy (default --eval-policy both: mean, sampled)
+    assert [e.cfg.split for e in stepped] == ["seen", "unseen", "seen", "unseen"]
 
 
 @pytest.mark.parametrize("method", ["vt", "vta-e"])

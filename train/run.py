@@ -89,8 +89,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--eval-policy",
         choices=["mean", "sample", "both"],
-        default="mean",
-        help="evaluate the policy's mean action (default), actions sampled as in training, or both",
+        default="both",
+        help="evaluate the policy's mean action, actions sampled as in training, or both (default; briefly "
+        "trained policies can rely on their exploration noise: docs/policy.md)",
     )
     p.add_argument(
         "--episode-length", type=int, default=None, help="control steps per episode (default: task's)"

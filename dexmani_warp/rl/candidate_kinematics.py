@@ -28,18 +28,37 @@ assert int(newton.JointType.PRISMATIC) == ck.JOINT_PRISMATIC
 
 def _find(labels: list[str], worlds, name: str, world: int, what: str) -> int:
     """Index of the entry labelled ``name`` (or ``.../name``) in ``world``, else in the global world -1."""
-    match = [i for i, lab in enumerate(labels) if lab == name or lab.endswith("/" + name)]
-    for w in (world, -1):
-        hits = [i for i in match if int(worlds[i]) == w]
-        if len(hits) == 1:
-            return hits[0]
-    raise ValueError(
-        f"{what} {name!r}: found {len(match)} with that label, none unique in world {world} or -1"
-    )
+    return int(_find_all(labels, worlds, name, [world], what)[0])
+
+
+def _find_all(labels: list[str], worlds, name: str, world_ids, what: str) -> np.ndarray:
+    """``_find`` for many worlds at once [len(world_ids)]: one pass over the labels (not one per world)."""
+    match = np.array([i for i, lab in enumerate(labels) if lab == name or lab.endswith("/" + name)], np.int64)
+    w_of = np.asarray(worlds)[match] if len(match) else np.zeros(0, np.int64)
+    out = []
+    for world in world_ids:
+        hit = -1
+        for w in (int(world), -1):
+            hits = match[w_of == w]
+            if len(hits) == 1:
+                hit = int(hits[0])
+                break
+        if hit < 0:
+            raise ValueError(
+                f"{what} {name!r}: found {len(match)} with that label, none unique in world {world} or -1"
+            )
+        out.append(hit)
+    return np.array(out, np.int64)
 
 
 def _find_body(model, name: str, world: int) -> int:
     return _find(model.body_label, model.body_world.numpy(), name, world, "body")
+
+
+def find_body_per_world(model, name: str) -> np.ndarray:
+    """Body index labelled ``name`` in each world [world_count] (one pass over the labels)."""
+    worlds = range(int(model.world_count))
+    return _find_all(model.body_label, model.body_world.numpy(), name, worlds, "body")
 
 
 class CandidateKinematics:

@@ -121,7 +121,7 @@ class RobotCamera:
         init_warp()
         from newton.sensors import SensorCamera
 
-        from .candidate_kinematics import _find_body
+        from .candidate_kinematics import find_body_per_world
 
         self.env, self.cfg, self.S = env, cfg, int(image_size)
         model = env.model
@@ -129,9 +129,7 @@ class RobotCamera:
         if int(model.world_count) != n:
             raise ValueError(f"RobotCamera: model has {model.world_count} worlds but env has {n} envs")
         self.device = wp.device_to_torch(model.device)
-        self.root = torch.tensor(
-            [_find_body(model, env.hand.root_body, w) for w in range(n)], device=self.device
-        )
+        self.root = torch.tensor(find_body_per_world(model, env.hand.root_body), device=self.device)
         r2w = torch.tensor(env.hand.root_to_wrist, dtype=torch.float32, device=self.device)
         self.r2w_p, self.r2w_q = r2w[:3], r2w[3:] / r2w[3:].norm()
         self.cam = SensorCamera(model)

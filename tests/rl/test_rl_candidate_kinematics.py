@@ -6,7 +6,7 @@ import torch
 from rl_assets import ALLEGRO_TIPS
 from scipy.spatial.transform import Rotation
 
-from dexmani_warp.rl.candidate_kinematics import CandidateKinematics, _find_body
+from dexmani_warp.rl.candidate_kinematics import CandidateKinematics, _find_body, find_body_per_world
 
 ROOT_TO_WRIST = (0.01, -0.02, 0.05, *Rotation.from_euler("xyz", [0.3, -0.2, 0.5]).as_quat())
 TIP_OFFSET = (0.004, -0.002, 0.01)
@@ -141,3 +141,13 @@ def test_bad_input_names_the_argument(allegro_model):
         kin(torch.zeros(2, 3, 15))
     with pytest.raises(ValueError, match="fingertip_bodies"):
         CandidateKinematics(allegro_model, root_body=0, fingertip_bodies=[7, -1], dof_start=0, num_dofs=16)
+
+
+def test_find_body_per_world_equals_the_per_world_lookup(allegro_model):
+    """The one-pass lookup (RobotCamera's root bodies of thousands of worlds) equals ``_find_body`` per world."""
+    name = allegro_model.body_label[5].rsplit("/", 1)[-1]
+    per_world = [_find_body(allegro_model, name, w) for w in range(3)]
+    assert find_body_per_world(allegro_model, name).tolist() == per_world
+    assert len(set(per_world)) == 3  # one body in each world
+    with pytest.raises(ValueError, match="no_such_link"):
+        find_body_per_world(allegro_model, "no_such_link")
