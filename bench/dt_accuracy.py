@@ -9,7 +9,8 @@ Every dt runs the same worlds from the same initial state under the same smooth 
 reports the cap angle error (median and 90th percentile |θ - θ_ref| over worlds at the end), the fingertip
 normal-force error (RMS over time, worlds and fingers, and the reference's RMS force for scale), the
 agreement of the binary contacts (0.01 N), and the control rate on this device. Each ``--variants`` entry
-(comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same reference.
+(comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
+reference.
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def main(argv=None) -> None:
     rows = [(f"1/{hz:g}", SimCfg(dt=1.0 / hz)) for hz in a.dts]
     rows += [(v, sim_cfg_from_strings(v.split(","))) for v in a.variants]
     print(
-        "| dt / settings | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] | ref force RMS [N] | "
+        "| dt / settings | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] "
+        "| ref force RMS [N] | "
         "contact agreement | control env-steps/s | exploded |"
     )
     print("|---|---|---|---|---|---|---|---|")

@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import itertools
 import statistics
 import time
 import warnings
 
 import numpy as np
-
 import torch
 from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
 
@@ -49,21 +49,31 @@ def main(argv=None) -> None:
     ap.add_argument("--envs", type=int, default=8192)
     ap.add_argument("--steps", type=int, default=10, help="timed repetitions per part (median reported)")
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    ap.add_argument("--trace", default="", help="also profile 3 env.steps (torch.profiler + CUPTI): print the "
-                    "top GPU kernels and write a Chrome trace to this file")
+    ap.add_argument(
+        "--trace",
+        default="",
+        help="also profile 3 env.steps (torch.profiler + CUPTI): print the "
+        "top GPU kernels and write a Chrome trace to this file",
+    )
     ap.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
     a = ap.parse_args(argv)
     torch.set_num_threads(1)
-    from dexmani_warp.interop import normalize_device
     from dexmani_warp.tasks import make_env
     from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+
+    from dexmani_warp.interop import normalize_device
 
     device = normalize_device(a.device)
     env = make_env(a.task, a.hand, a.envs, str(device), sim=sim_cfg_from_strings(a.sim))
     gen = torch.Generator(device=device).manual_seed(0)
-    act = torch.rand(a.envs, env.num_actions, generator=gen, device=device) * 2 - 1
-    for _ in range(3):  # eager step, capture, one replay
-        env.step(act)
+    acts = [torch.rand(a.envs, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
+    counter = itertools.count()
+
+    def act():  # new random targets every step: with one fixed target the fingers settle and get cheap
+        return acts[next(counter) % len(acts)]
+
+    for _ in range(8):  # eager step, capture, replays: fingers moving
+        env.step(act())
     if device.type == "cuda":
         torch.cuda.synchronize()  # the parts below are captured on other streams
     dt, sub = env.cfg.sim.dt, env.cfg.sim.substeps
@@ -71,8 +81,13 @@ def main(argv=None) -> None:
     rows = contacts = None
     if hasattr(env.solver, "mjw_data"):
         rows = env.solver.mjw_data.nefc.numpy()
-        w = env.model.shape_world.numpy()[env._contacts.rigid_contact_shape0.numpy()[:n_contacts]]
-        contacts = np.bincount(np.maximum(w, 0), minlength=a.envs)
+        sw = env.model.shape_world.numpy()
+        s0 = env._contacts.rigid_contact_shape0.numpy()[:n_contacts]
+        s1 = env._contacts.rigid_contact_shape1.numpy()[:n_contacts]
+        w = np.maximum(
+            sw[s0], sw[s1]
+        )  # a contact with the table (world -1) belongs to the other shape's world
+        contacts = np.bincount(w[w >= 0], minlength=a.envs)
 
     def solver_step():
         env.solver.step(env._s0, env._s1, env.control, env._contacts, dt, observables=env.forces.observables)
@@ -87,10 +102,10 @@ def main(argv=None) -> None:
         ("MuJoCo-Warp solver.step (1 substep)", _graph(solver_step, device), sub),
         ("SensorContact.update", _graph(lambda: env.forces.update_sensor(env._s0), device), 1),
         ("fingertip FK + Jacobians", _graph(lambda: env.kin.update(env._s0), device), 1),
-        (f"physics graph ({sub} substeps + sensing)", env.simulate, 0),
+        (f"physics graph ({sub} substeps + sensing)", lambda: env.simulate(act()), 0),
         ("tactile + m_t (torch + kernels)", env._sense, 0),
         ("observations (TensorDict)", env.get_observations, 0),
-        ("full env.step", lambda: env.step(act), 0),
+        ("full env.step", lambda: env.step(act()), 0),
     ]
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else "CPU"
     print(f"device: {name} | task={a.task} hand={a.hand} envs={a.envs} dt=1/{round(1 / dt)} substeps={sub}")
@@ -106,18 +121,33 @@ def main(argv=None) -> None:
     host = []
     for _ in range(a.steps):
         t = time.perf_counter()
-        env.step(act)
+        env.step(act())
         host.append(1e3 * (time.perf_counter() - t))
     if device.type == "cuda":
         torch.cuda.synchronize()
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             torch.cuda.set_sync_debug_mode("warn")
-            env.step(act)
+            env.step(act())
             torch.cuda.set_sync_debug_mode("default")
-        syncs = [str(c.message).splitlines()[0] for c in caught if "synchroniz" in str(c.message)]
+        syncs = [
+            str(c.message).splitlines()[0]
+            for c in caught
+            if "synchroniz" in str(c.message).lower() and "prototype" not in str(c.message)
+        ]
         print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
     print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, no sync)")
+    if hasattr(env.solver, "mjw_data"):  # what each world needed in the last substep of a few steps
+        niter = []
+        for _ in range(5):
+            env.step(act())
+            niter.append(env.solver.mjw_data.solver_niter.numpy().copy())
+        it = np.concatenate(niter)
+        capped = (it >= sim.iterations).mean()
+        print(
+            f"solver iterations per world (last substep of 5 steps): mean {it.mean():.2f}, p99 "
+            f"{np.percentile(it, 99):.0f}, max {it.max()}, at the cap ({sim.iterations}) {capped:.2%}"
+        )
     print(f"{'part':44s} {'ms':>9} {'x per step':>10} {'ms per control step':>20}")
     with stream():
         for label, fn, times in parts:
@@ -129,13 +159,18 @@ def main(argv=None) -> None:
 
 
 def trace(env, act, device, path: str, steps: int = 3) -> None:
-    """GPU kernels of ``steps`` env.steps by total time (CUDA graph replays included), Chrome trace at ``path``."""
+    """GPU kernels of ``steps`` env.steps by total time (CUDA graph replays included), Chrome trace at
+    ``path``; ``act()`` gives the next actions [N, D].
+
+    Kernels inside a conditional graph node (MuJoCo-Warp's solver loop) may not all appear in the trace; the
+    gap before the loop body is their time.
+    """
     from torch.profiler import ProfilerActivity, profile
 
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if device.type == "cuda" else [])
     with profile(activities=acts) as prof:
         for _ in range(steps):
-            env.step(act)
+            env.step(act())
         if device.type == "cuda":
             torch.cuda.synchronize()
     key = "self_device_time_total" if device.type == "cuda" else "self_cpu_time_total"

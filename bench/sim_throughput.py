@@ -7,7 +7,8 @@
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --sim dt=1/120 njmax=64
 
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
-sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone, physics env-steps/s,
+sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
+too, as in ``env.step``), physics env-steps/s,
 build seconds and the number of exploded worlds. ``--out`` appends the rows to a JSON list (atomic write).
 """
 
@@ -47,8 +48,8 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
     wp.synchronize()
     full = time.perf_counter() - t
     t = time.perf_counter()
-    for _ in range(steps):
-        env.simulate()
+    for k in range(steps):  # same moving targets as above: settled fingers would be cheaper to simulate
+        env.simulate(acts[k % 8])
     wp.synchronize()
     phys = time.perf_counter() - t
     stats = env.pop_episode_stats()
@@ -87,7 +88,9 @@ def main(argv=None) -> None:
     p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
     p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
     p.add_argument("--device", default=None, help="default: cuda when available")
-    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)")
+    p.add_argument(
+        "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)"
+    )
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
     a = p.parse_args(argv)
     torch.set_num_threads(1)

@@ -255,9 +255,12 @@ class DexRotationEnv(VecEnv):
         self.tactile = tac & self.active
         self.m_t = self._manip(self.kin.pos, self.kin.jac, self.tactile, validate=False)[1]
 
-    def simulate(self) -> None:
-        """Advance the physics (and sensing) by one control step with the current targets (benchmarks)."""
+    def simulate(self, actions: torch.Tensor | None = None) -> None:
+        """Advance the physics (and sensing) by one control step (benchmarks): with new ``actions`` [N, D] if
+        given, else with the current targets."""
         with self._stream():
+            if actions is not None:
+                self.apply_actions(actions)
             self._simulate()
 
     # ---- VecEnv -----------------------------------------------------------------------------------------
@@ -265,7 +268,8 @@ class DexRotationEnv(VecEnv):
         with self._stream():
             return self._step(actions)
 
-    def _step(self, actions: torch.Tensor):
+    def apply_actions(self, actions: torch.Tensor) -> torch.Tensor:
+        """Actions [N, D] in [-1, 1] -> joint targets of the next physics step; returns the clean actions."""
         a = torch.nan_to_num(actions.to(self.device), 0.0).clamp(-1.0, 1.0)
         ema = self.cfg.action_ema
         self._q_tar = ema * self.action_to_target(a) + (1.0 - ema) * self._q_tar
@@ -273,6 +277,10 @@ class DexRotationEnv(VecEnv):
             f, ld, off, k = self._mimic
             self._q_tar[:, f] = off + k * self._q_tar[:, ld]
         self._tgt[:, self._hc : self._hc + self.num_actions] = self._q_tar
+        return a
+
+    def _step(self, actions: torch.Tensor):
+        a = self.apply_actions(actions)
         self._simulate()
         self._step_ctr += 1
         self._sense()
@@ -374,13 +382,16 @@ class DexRotationEnv(VecEnv):
 
 
 def _quiet_linesearch(solver) -> None:
-    """Drop mujoco_warp's per-world device printf when the line search hits ``ls_iterations`` (normal at 10
-    iterations; with thousands of worlds it floods stdout every substep). Other overflow warnings stay."""
+    """Drop mujoco_warp's per-world prints when the line search or the solver hits its iteration cap
+    (``ls_iterations`` / ``iterations``). Both caps are deliberate here: with thousands of worlds a few reach
+    them every substep and the prints would flood stdout (``bench/sim_profile.py`` reports the fraction of
+    worlds at the cap). Other overflow warnings (contacts, constraint rows) stay."""
     opt = getattr(getattr(solver, "mjw_model", None), "opt", None)
     if opt is not None:
         from mujoco_warp import OverflowType
 
-        opt.warn_overflow = int(opt.warn_overflow) & ~int(OverflowType.LS_ITERATIONS)
+        quiet = int(OverflowType.LS_ITERATIONS) | int(OverflowType.ITERATIONS)
+        opt.warn_overflow = int(opt.warn_overflow) & ~quiet
 
 
 def make_solver(model: newton.Model, sim) -> newton.solvers.SolverMuJoCo:

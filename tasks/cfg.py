@@ -12,7 +12,7 @@ class SimCfg:
 
     dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps per 20 Hz control step
     control_hz: float = 20.0  # policy rate [Hz]
-    iterations: int = 20  # MuJoCo solver iterations
+    iterations: int = 10  # MuJoCo solver iterations (cap; p99 of what a world needs is 9: docs/tasks.md)
     ls_iterations: int = 10  # MuJoCo line-search iterations
     cone: str = "elliptic"
     impratio: float = 10.0
@@ -22,15 +22,20 @@ class SimCfg:
     contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
     friction: float = 1.0  # shape friction coefficient of hand and object
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
-    rigid_contact_max: int = -1  # contact buffer: -1 = the solver's capacity (nconmax per world), 0 = Newton's estimate
+    # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
+    rigid_contact_max: int = -1
     broad_phase: str = ""  # "" = Newton's choice (explicit pair list) | nxn | sap | explicit
     explode_speed: float = 100.0  # |qd| above this [rad/s or m/s] marks a world as exploded
 
     def __post_init__(self) -> None:
         if self.broad_phase not in ("", "nxn", "sap", "explicit"):
-            raise ValueError(f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}")
+            raise ValueError(
+                f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}"
+            )
         if self.rigid_contact_max < -1:
-            raise ValueError(f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}")
+            raise ValueError(
+                f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}"
+            )
 
     @property
     def substeps(self) -> int:
@@ -138,7 +143,7 @@ class TaskCfg:
 
 
 def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:
-    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=10``, ...)."""
+    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=20``)."""
     from dataclasses import fields
 
     types = {f.name: f.type for f in fields(SimCfg)}

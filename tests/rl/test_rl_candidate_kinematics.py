@@ -144,7 +144,7 @@ def test_bad_input_names_the_argument(allegro_model):
 
 
 def test_find_body_per_world_equals_the_per_world_lookup(allegro_model):
-    """The one-pass lookup (RobotCamera's root bodies of thousands of worlds) equals ``_find_body`` per world."""
+    """The one-pass lookup (RobotCamera's root bodies of many worlds) equals ``_find_body`` per world."""
     name = allegro_model.body_label[5].rsplit("/", 1)[-1]
     per_world = [_find_body(allegro_model, name, w) for w in range(3)]
     assert find_body_per_world(allegro_model, name).tolist() == per_world

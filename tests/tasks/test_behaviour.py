@@ -122,3 +122,22 @@ def test_captured_graph_matches_plain_loop(env_factory):
     assert torch.allclose(graph._q, plain._q, atol=1e-5), (graph._q - plain._q).abs().max()
     assert torch.allclose(graph.fingertip_jac, plain.fingertip_jac, atol=1e-5)
     assert torch.equal(graph.forces.normal > 0, plain.forces.normal > 0)
+
+
+def test_contact_buffer_follows_the_solver_capacity(env_factory):
+    """Default: Newton's contact buffer holds what MuJoCo can take (nconmax per world), not its own estimate."""
+    from dexmani_warp.tasks import SimCfg
+
+    env = env_factory("cap")
+    assert env._contacts.rigid_contact_max == env.solver.get_max_contact_count() == 2 * env.cfg.sim.nconmax
+    own = env_factory("cap", sim=SimCfg(rigid_contact_max=0))
+    assert own._contacts.rigid_contact_max > env._contacts.rigid_contact_max
+
+
+def test_simulate_with_actions_moves_the_targets_like_step(env_factory):
+    """``env.simulate(actions)`` (benchmarks) sets the same joint targets as ``env.step`` would."""
+    env = env_factory("cap", seed=11)
+    a = torch.full((2, env.num_actions), 0.5)
+    env.simulate(a)
+    tgt = env._tgt[:, env._hc : env._hc + env.num_actions]
+    assert torch.allclose(tgt, env.action_to_target(a))

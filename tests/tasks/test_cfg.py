@@ -47,3 +47,21 @@ def test_ppo_presets():
     assert ppo_preset("throughput").num_envs >= 4096
     with pytest.raises(ValueError, match="preset"):
         ppo_preset("fast")
+
+
+def test_sim_overrides_from_the_command_line():
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+
+    sim = sim_cfg_from_strings(["dt=1/120", "iterations=20", "use_graph=false", "broad_phase=sap"])
+    assert sim.dt == pytest.approx(1 / 120) and sim.substeps == 6
+    assert (sim.iterations, sim.use_graph, sim.broad_phase) == (20, False, "sap")
+    assert sim_cfg_from_strings([]) == SimCfg()
+    for bad, msg in [
+        (["itertions=3"], "itertions"),
+        (["njmax=many"], "SimCfg.njmax"),
+        (["use_graph=maybe"], "SimCfg.use_graph"),
+        (["broad_phase=bvh"], "SimCfg.broad_phase"),
+        (["dt"], "field=value"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            sim_cfg_from_strings(bad)
