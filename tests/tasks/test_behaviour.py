@@ -125,7 +125,7 @@ def test_captured_graph_matches_plain_loop(env_factory):
 
 
 def test_contact_buffer_follows_the_solver_capacity(env_factory):
-    """Default: Newton's contact buffer holds what MuJoCo can take (nconmax per world), not its own estimate."""
+    """By default Newton's contact buffer holds what MuJoCo can take (nconmax per world)."""
     from dexmani_warp.tasks import SimCfg
 
     env = env_factory("cap")
