@@ -137,11 +137,14 @@ def main(argv=None) -> None:
         ]
         print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
     print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, no sync)")
-    if hasattr(env.solver, "mjw_data"):  # what each world needed in the last substep of a few steps
-        niter = []
-        for _ in range(5):
-            env.step(act())
+    niter, pairs = [], []  # over 5 more steps: narrow-phase work and what each world's solver needed
+    for _ in range(5):
+        env.step(act())
+        pairs.append(int(env._pipe.broad_phase_pair_count.numpy()[0]) / a.envs)
+        if hasattr(env.solver, "mjw_data"):
             niter.append(env.solver.mjw_data.solver_niter.numpy().copy())
+    print(f"broad-phase pairs to the narrow phase: {np.mean(pairs):.1f} per world (last substep of 5 steps)")
+    if niter:
         it = np.concatenate(niter)
         capped = (it >= sim.iterations).mean()
         print(

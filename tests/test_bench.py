@@ -1,0 +1,49 @@
+"""The simulation benchmarks run end to end on the CPU (smoke runs: what they print, not how fast)."""
+
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+BENCH = Path(__file__).resolve().parents[1] / "bench"
+
+
+def _load(name: str):
+    sys.path.insert(0, str(BENCH))  # the scripts import bench/timing.py as a sibling module
+    try:
+        spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+        return mod
+    finally:
+        sys.path.remove(str(BENCH))
+
+
+def test_sim_profile_reports_every_part(capsys):
+    _load("sim_profile").main(["--device", "cpu", "--envs", "2", "--steps", "1", "--sim", "contact_gap=0.01"])
+    out = capsys.readouterr().out
+    assert "contact_gap=0.01" in out and "broad-phase pairs to the narrow phase" in out
+    parts = ("collide (1 pass)", "solver.step (1 substep)", "full env.step", "solver iterations per world")
+    assert all(p in out for p in parts)
+
+
+def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
+    mod = _load("sim_throughput")
+    mod.main(["--quick", "--steps", "1", "--sim", "iterations=20", "--out", str(tmp_path / "rows.json")])
+    out = capsys.readouterr().out
+    assert "| leap | cap | 2 |" in out and "iterations=20" in out
+    (row,) = json.loads((tmp_path / "rows.json").read_text())
+    assert row["sim"] == ["iterations=20"] and row["num_envs"] == 2 and row["control_steps_per_s"] > 0
+    with pytest.raises(ValueError, match="SimCfg.njmax"):
+        mod.main(["--quick", "--steps", "1", "--sim", "njmax=lots"])
+
+
+def test_dt_accuracy_compares_variants_with_the_reference(capsys):
+    args = ["--device", "cpu", "--num-envs", "2", "--steps", "4", "--dts", "240", "--ref", "480"]
+    _load("dt_accuracy").main([*args, "--variants", "contact_gap=0.01,iterations=20"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
+    labels = [r.split("|")[1].strip() for r in rows[1:]]
+    assert labels == ["1/240", "contact_gap=0.01,iterations=20", "1/480 (reference)"]
+    assert rows[-1].split("|")[2].strip() == "0.0000"  # the reference against itself
