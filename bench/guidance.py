@@ -120,6 +120,12 @@ def bench_vision(args, device, run) -> None:
     print(f"  {'render (SensorCamera + DR)':42s} {run(cam.render, args.steps):8.3f} ms / control step")
     t_enc = run(lambda: prior.encode(rgb_hist, tac), args.steps)
     print(f"  {'encoder z = F(rgb, tactile)':42s} {t_enc:8.3f} ms / control step")
+    if args.compile_encoder:
+        t = time.perf_counter()
+        prior.compile_encoder().encode(rgb_hist, tac)  # first call compiles
+        print(f"  {'torch.compile of the encoder (first call)':42s} {time.perf_counter() - t:8.1f} s")
+        t_c = run(lambda: prior.encode(rgb_hist, tac), args.steps)
+        print(f"  {'encoder, torch.compile':42s} {t_c:8.3f} ms / control step ({t_enc / t_c:.2f}x eager)")
 
 
 def bench_iteration(args, device) -> None:
@@ -192,6 +198,9 @@ def main(argv=None) -> None:
     )
     ap.add_argument(
         "--preset", default="throughput", help="PPO preset of the iteration benchmark (rl/ppo.py)"
+    )
+    ap.add_argument(
+        "--compile-encoder", action="store_true", help="vision bench: also time the torch.compile'd encoder"
     )
     args = ap.parse_args(argv)
     torch.set_num_threads(1) if args.device == "cpu" else None

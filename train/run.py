@@ -103,6 +103,11 @@ def parse_args(argv=None) -> argparse.Namespace:
         default=1,
         help="control steps between frozen-encoder passes (default 1 = every step, as in the paper)",
     )
+    p.add_argument(
+        "--compile-encoder",
+        action="store_true",
+        help="run the frozen encoder through torch.compile (falls back to eager with a warning)",
+    )
     p.add_argument("--objects-root", default="", help="objects folder (default: assets_usd/objects)")
     return p.parse_args(argv)
 
@@ -193,7 +198,15 @@ def make_runner_class():
 
 
 def build_for_method(
-    method: str, env, preset, run_name: str, prior_path=None, guidance="energy", seed=0, encode_every=1
+    method: str,
+    env,
+    preset,
+    run_name: str,
+    prior_path=None,
+    guidance="energy",
+    seed=0,
+    encode_every=1,
+    compile_encoder=False,
 ):
     """The one place that maps ``--method`` to (env the runner steps, rsl_rl runner config).
 
@@ -208,6 +221,8 @@ def build_for_method(
 
     variant = PRIOR_VARIANT[method]
     prior = load_frozen_prior(prior_path, expect_variant=variant, device=env.device)
+    if compile_encoder:
+        prior.compile_encoder()
     cfg = MethodConfig(
         ppo=preset,
         guidance=GuidanceConfig(mode=guidance, seed=seed),
@@ -314,7 +329,15 @@ def main(argv=None) -> int:
     env = make_env(args.task, args.hand, num_envs, device, seed=args.seed + rank, **env_kw)
     run_name = f"{args.task}_{args.hand}_{tag}"
     train_env, cfg = build_for_method(
-        method, env, preset, run_name, prior_path, guidance, args.seed, args.encode_every
+        method,
+        env,
+        preset,
+        run_name,
+        prior_path,
+        guidance,
+        args.seed,
+        args.encode_every,
+        args.compile_encoder,
     )
     runner = make_runner_class()(train_env, cfg, log_dir=out if rank == 0 else None, device=device)
     curve, next_it = [], 0

@@ -10,6 +10,7 @@ File format (``torch.save`` of a dict, loaded with ``weights_only=True``)::
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import torch
@@ -66,10 +67,29 @@ class FrozenPrior(nn.Module):
         on = self.config.amp and device.type == "cuda"
         return torch.autocast("cuda", dtype=torch.bfloat16, enabled=on)
 
+    def compile_encoder(self, **compile_kw) -> FrozenPrior:
+        """Run ``encode`` through ``torch.compile(encoder, **compile_kw)`` (fused kernels; the first call per
+        input shape compiles). If compiling fails at that call, ``encode`` warns and stays eager."""
+        object.__setattr__(self, "_compiled", torch.compile(self.encoder, **compile_kw))  # not a submodule
+        return self
+
     @torch.no_grad()
     def encode(self, rgb: torch.Tensor, tactile: torch.Tensor) -> torch.Tensor:
         """rgb [B,H,3,S,S] uint8, tactile [B,H,5] (bool or {0,1}) -> z [B, z_dim] float32."""
+        compiled = getattr(self, "_compiled", None)
         with self._autocast(rgb.device):
+            if compiled is not None:
+                self.encoder.check_inputs(rgb, tactile)  # a clear error before any compile error
+                try:
+                    return compiled(rgb, tactile.float()).z.float()
+                except Exception as err:  # noqa: BLE001 - any compiler failure: fall back, loudly
+                    object.__setattr__(self, "_compiled", None)
+                    warnings.warn(
+                        f"torch.compile of the frozen encoder failed ({type(err).__name__}: {err}); "
+                        "encoding eagerly",
+                        RuntimeWarning,
+                        stacklevel=2,
+                    )
             return self.encoder(rgb, tactile.float()).z.float()
 
     def _check_context(self, z: torch.Tensor, m: torch.Tensor, d: torch.Tensor) -> None:

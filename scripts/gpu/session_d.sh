@@ -42,7 +42,7 @@ pack() {
 case "${1:-bench}" in
 bench)
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
-  timeout "$(left)" python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 \
+  timeout "$(left)" python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 --compile-encoder \
     --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | quiet
   pack
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 \

@@ -71,3 +71,27 @@ def test_vt_exports_encoder_only(tiny, tmp_path):
     assert prior.encode(b["rgb"], b["tactile"]).shape == (3, cfg.dim)
     with pytest.raises(RuntimeError, match="no magnitude head"):
         prior.magnitude_of(torch.zeros(3, cfg.dim), b["m_t"], b["d"])
+
+
+def test_compiled_encoder_equals_eager_and_falls_back(tiny, tmp_path, monkeypatch):
+    """``FrozenPrior.compile_encoder``: same z as eager; a compiler failure warns and encodes eagerly."""
+    cfg = tiny("dexmani")
+    torch.manual_seed(0)
+    prior = load_frozen_prior(export_frozen(PriorModel(cfg).eval(), tmp_path / "p.pt"))
+    b = synthetic_batch(cfg, 3)
+    z = prior.encode(b["rgb"], b["tactile"])
+    assert torch.allclose(prior.compile_encoder().encode(b["rgb"], b["tactile"]), z, atol=1e-5)
+    assert not any(k.startswith("_compiled") for k in prior.state_dict())  # checkpoints stay the same
+
+    def broken(module, **kw):
+        def fail(*a, **k):
+            raise RuntimeError("no compiler here")
+
+        return fail
+
+    monkeypatch.setattr(torch, "compile", broken)
+    with pytest.warns(RuntimeWarning, match="no compiler here"):
+        assert torch.equal(prior.compile_encoder().encode(b["rgb"], b["tactile"]), z)
+    assert torch.equal(prior.encode(b["rgb"], b["tactile"]), z)  # eager from then on
+    with pytest.raises(ValueError, match="rgb: expected"):
+        prior.compile_encoder().encode(b["rgb"][:, :1], b["tactile"])
