@@ -2,7 +2,7 @@
 
     python bench/dt_accuracy.py --quick                 # CPU: N = 4, 30 control steps, LEAP cap
     python bench/dt_accuracy.py --num-envs 256 --steps 100 --dts 120 240 480 --ref 960
-    python bench/dt_accuracy.py --dts 240 --variants contact_gap=0.005 contact_gap=0.005,iterations=10
+    python bench/dt_accuracy.py --dts 240 --variants contact_gap=0.01 contact_gap=0.01,iterations=20
 
 Every dt runs the same worlds from the same initial state under the same smooth random action sequence
 (20 Hz targets, low-pass filtered), with observation and tactile noise off. Against the reference dt it

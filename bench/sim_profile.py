@@ -3,15 +3,16 @@
     python bench/sim_profile.py                          # LEAP + cap, 8192 envs, CUDA
     python bench/sim_profile.py --hand shadow --envs 4096
     python bench/sim_profile.py --device cpu --envs 2 --steps 2   # CPU smoke run
-    python bench/sim_profile.py --sim dt=1/120 iterations=10     # SimCfg overrides (field=value)
+    python bench/sim_profile.py --sim contact_gap=0.01 iterations=20   # SimCfg overrides (field=value)
 
 Parts: one collision pass (``CollisionPipeline.collide``), one MuJoCo-Warp substep (``solver.step``), the
 contact sensor update, fingertip FK + Jacobians, the whole captured physics graph (all substeps + sensing),
 then the torch side of ``env.step`` (tactile + m_t, rewards and resets, observations). On CUDA each Warp part
 is captured into its own graph and replayed, so launch overhead is excluded as it is in the env's graph.
 It also prints the contacts and constraint rows per world (mean / max over worlds, against ``nconmax`` /
-``njmax``), the host time to issue one ``env.step`` (if it is close to the step's GPU time the step is
-bound by Python, not by the GPU) and the host synchronisations inside one step (torch's sync debug mode).
+``njmax``), the broad-phase pairs handed to the narrow phase, the solver iterations each world needed, the
+host time to issue one ``env.step`` (far below the step's time: Python is not the bottleneck) and the host
+synchronisations inside one step (torch's sync debug mode).
 """
 
 from __future__ import annotations
@@ -84,9 +85,8 @@ def main(argv=None) -> None:
         sw = env.model.shape_world.numpy()
         s0 = env._contacts.rigid_contact_shape0.numpy()[:n_contacts]
         s1 = env._contacts.rigid_contact_shape1.numpy()[:n_contacts]
-        w = np.maximum(
-            sw[s0], sw[s1]
-        )  # a contact with the table (world -1) belongs to the other shape's world
+        # a contact with the table (world -1) belongs to the other shape's world
+        w = np.maximum(sw[s0], sw[s1])
         contacts = np.bincount(w[w >= 0], minlength=a.envs)
 
     def solver_step():
