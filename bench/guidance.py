@@ -118,6 +118,8 @@ def bench_vision(args, device, run) -> None:
         prior.encode(rgb_hist, tac)
     print(f"vision    task={args.task} hand={args.hand} envs={N} image={S}px history={H} prior={src}")
     print(f"  {'render (SensorCamera + DR)':42s} {run(cam.render, args.steps):8.3f} ms / control step")
+    print(f"  {'  of which raytrace (refit + SensorCamera)':42s} {run(cam.raytrace, args.steps):8.3f} ms")
+    print(f"  {'  of which shading + DR (torch)':42s} {run(cam.shade, args.steps):8.3f} ms")
     t_enc = run(lambda: prior.encode(rgb_hist, tac), args.steps)
     print(f"  {'encoder z = F(rgb, tactile)':42s} {t_enc:8.3f} ms / control step")
     if args.compile_encoder:
@@ -131,20 +133,42 @@ def bench_vision(args, device, run) -> None:
 def bench_iteration(args, device) -> None:
     """Wall time per rsl_rl iteration, PPO vs DexMani (one env, same PPO settings); guidance share."""
     from dexmani_warp.tasks import make_env
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
     from rsl_rl.runners import OnPolicyRunner
 
     from dexmani_warp.rl.methods import MethodConfig, build_method
     from dexmani_warp.rl.ppo import ppo_preset
 
-    env = make_env(args.task, args.hand, num_envs=args.iter_envs, device=str(device))
-    runs = [("ppo", 1), ("dexmani", 1)] + ([("dexmani", args.encode_every)] if args.encode_every > 1 else [])
+    env = make_env(
+        args.task, args.hand, num_envs=args.iter_envs, device=str(device), sim=sim_cfg_from_strings(args.sim)
+    )
+    runs = [("ppo", 1, False), ("dexmani", 1, False)]
+    if args.encode_every > 1:
+        runs.append(("dexmani", args.encode_every, False))
+    if args.compile_encoder:
+        runs.append(("dexmani", args.encode_every, True))
     res = {}
-    for method, every in runs:
+    for method, every, compiled in runs:
         mcfg = MethodConfig(ppo=ppo_preset(args.preset), encode_every=every)
         prior = None if method == "ppo" else _prior(args.prior, "dexmani", device)[0]
+        if compiled:
+            prior.compile_encoder()
         wenv, cfg = build_method(method, env, prior, mcfg)
         runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
-        spent = [0.0]
+        spent, upd = [0.0], [0.0]
+        update = runner.alg.update
+
+        def timed_update(update=update, upd=upd):
+            if device.type == "cuda":
+                torch.cuda.synchronize()
+            t = time.perf_counter()
+            out = update()
+            if device.type == "cuda":
+                torch.cuda.synchronize()
+            upd[0] += time.perf_counter() - t
+            return out
+
+        runner.alg.update = timed_update
         if method == "dexmani":
             actor, inner = runner.alg.actor, runner.alg.actor.bias
 
@@ -158,25 +182,30 @@ def bench_iteration(args, device) -> None:
 
             actor.bias = timed
         runner.learn(1)  # warm-up: compile, allocate
-        spent[0] = 0.0
+        spent[0] = upd[0] = 0.0
         t = time.perf_counter()
         runner.learn(args.iterations)
         if device.type == "cuda":
             torch.cuda.synchronize()
-        res[(method, every)] = ((time.perf_counter() - t) / args.iterations, spent[0] / args.iterations)
+        n = args.iterations
+        res[(method, every, compiled)] = ((time.perf_counter() - t) / n, spent[0] / n, upd[0] / n)
         del runner, wenv
     mcfg = MethodConfig(ppo=ppo_preset(args.preset))
     print(
         f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
-        f"steps/iter={mcfg.ppo.num_steps_per_env}"
+        f"steps/iter={mcfg.ppo.num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
     )
-    tp = res[("ppo", 1)][0]
-    print(f"  PPO      {tp:8.3f} s / iteration")
-    for (method, every), (td, tg) in res.items():
+    tp, _, up = res[("ppo", 1, False)]
+    print(f"  PPO      {tp:8.3f} s / iteration  (rollout {tp - up:.3f} s, update {up:.3f} s)")
+    for (method, every, compiled), (td, tg, ud) in res.items():
         if method == "ppo":
             continue
+        enc = f"encoder every {every}{', torch.compile' if compiled else ''}"
         share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
-        print(f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; encoder every {every}; {share})")
+        print(
+            f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {enc}; rollout {td - ud:.3f} s, "
+            f"update {ud:.3f} s; {share})"
+        )
 
 
 def main(argv=None) -> None:
@@ -200,7 +229,12 @@ def main(argv=None) -> None:
         "--preset", default="throughput", help="PPO preset of the iteration benchmark (rl/ppo.py)"
     )
     ap.add_argument(
-        "--compile-encoder", action="store_true", help="vision bench: also time the torch.compile'd encoder"
+        "--compile-encoder",
+        action="store_true",
+        help="also time the torch.compile'd encoder (vision bench) and DexMani with it (iteration bench)",
+    )
+    ap.add_argument(
+        "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides of the iteration bench"
     )
     args = ap.parse_args(argv)
     torch.set_num_threads(1) if args.device == "cpu" else None

@@ -78,6 +78,7 @@ def main(argv=None) -> None:
     if device.type == "cuda":
         torch.cuda.synchronize()  # the parts below are captured on other streams
     dt, sub = env.cfg.sim.dt, env.cfg.sim.substeps
+    passes = -(-sub // env.cfg.sim.collide_every)  # collision passes per control step
     n_contacts = int(env._contacts.rigid_contact_count.numpy()[0])
     rows = contacts = None
     if hasattr(env.solver, "mjw_data"):
@@ -98,7 +99,7 @@ def main(argv=None) -> None:
         return median_ms(fn, device, a.steps)
 
     parts = [
-        ("collide (1 pass)", _graph(lambda: env._pipe.collide(env._s0, env._contacts), device), sub),
+        ("collide (1 pass)", _graph(lambda: env._pipe.collide(env._s0, env._contacts), device), passes),
         ("MuJoCo-Warp solver.step (1 substep)", _graph(solver_step, device), sub),
         ("SensorContact.update", _graph(lambda: env.forces.update_sensor(env._s0), device), 1),
         ("fingertip FK + Jacobians", _graph(lambda: env.kin.update(env._s0), device), 1),

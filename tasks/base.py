@@ -187,8 +187,9 @@ class DexRotationEnv(VecEnv):
 
     # ---- simulation -------------------------------------------------------------------------------------
     def _physics(self) -> None:
-        for _ in range(self._substeps):
-            self._pipe.collide(self._s0, self._contacts)
+        for i in range(self._substeps):
+            if i % self.cfg.sim.collide_every == 0:
+                self._pipe.collide(self._s0, self._contacts)
             self._s0.clear_forces()
             self.solver.step(
                 self._s0,

@@ -20,6 +20,9 @@ class SimCfg:
     njmax: int = 200  # constraint rows per world
     nconmax: int = 100  # contact points per world
     contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
+    # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps (the
+    # solver recomputes each contact's distance from the current body poses; new contacts appear at the next pass)
+    collide_every: int = 1
     friction: float = 1.0  # shape friction coefficient of hand and object
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
     # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
@@ -32,6 +35,8 @@ class SimCfg:
             raise ValueError(
                 f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}"
             )
+        if int(self.collide_every) != self.collide_every or self.collide_every < 1:
+            raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
         if self.rigid_contact_max < -1:
             raise ValueError(
                 f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}"

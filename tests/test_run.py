@@ -48,7 +48,9 @@ def test_train_resume_evaluate(tmp_path):
     run = _load()
     out = str(tmp_path / "run")
     base = ["--task", "cap", "--hand", "leap", "--method", "ppo", *TINY, "--out", out, "--seed", "1"]
-    assert run.main(base + ["--iterations", "2", "--no-eval"]) == 0
+    with pytest.raises(SystemExit, match="SimCfg.collide_every"):
+        run.main(base + ["--iterations", "1", "--sim", "collide_every=0"])
+    assert run.main(base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2"]) == 0
     curve = json.load(open(os.path.join(out, "curve.json")))
     assert [r["iteration"] for r in curve] == [1, 2]
     assert curve[-1]["env_steps"] == 2 * 2 * 8  # iterations x envs x steps per env (cpu preset)

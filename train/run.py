@@ -109,6 +109,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="run the frozen encoder through torch.compile (falls back to eager with a warning)",
     )
     p.add_argument("--objects-root", default="", help="objects folder (default: assets_usd/objects)")
+    p.add_argument(
+        "--sim",
+        nargs="*",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="physics overrides (tasks.cfg.SimCfg fields), e.g. --sim collide_every=2 dt=1/120; "
+        "also used by the evaluation envs",
+    )
     return p.parse_args(argv)
 
 
@@ -324,6 +332,13 @@ def main(argv=None) -> int:
         saved = check_resumable(ckpt, method, guidance)
     torch.manual_seed(args.seed + rank)
     env_kw = {"objects_root": args.objects_root}
+    if args.sim:
+        from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+
+        try:
+            env_kw["sim"] = sim_cfg_from_strings(args.sim)
+        except ValueError as err:
+            raise SystemExit(f"[run] {err}") from None
     if args.episode_length:
         env_kw["episode_length"] = args.episode_length
     env = make_env(args.task, args.hand, num_envs, device, seed=args.seed + rank, **env_kw)

@@ -198,7 +198,12 @@ class RobotCamera:
 
     def render(self) -> torch.Tensor:
         """-> [N,3,S,S] uint8 RGB with the per-frame brightness / contrast / noise randomisation."""
-        env, c, n = self.env, self.cfg, self.num_envs
+        self.raytrace()
+        return self.shade()
+
+    def raytrace(self) -> None:
+        """Camera poses, BVH refit and Newton's raytrace into the albedo / normal / shape-id buffers."""
+        env = self.env
         self.cam_xf.copy_(self.camera_transforms())
         with wp.ScopedStream(warp_stream(torch.device(self.device))):  # ordered with the torch ops around it
             env.model.bvh_refit_shapes(env.state)
@@ -211,6 +216,10 @@ class RobotCamera:
                 shape_index_image=self.shape_id,
                 world_indices=self.worlds,
             )
+
+    def shade(self) -> torch.Tensor:
+        """The last raytrace's buffers -> [N,3,S,S] uint8: object colour, Lambert + ambient, per-frame DR."""
+        c, n = self.cfg, self.num_envs
         alb = wp.to_torch(self.albedo).view(torch.uint8).view(n, self.S, self.S, 4)[..., :3].float()
         alb = alb.permute(0, 3, 1, 2)  # [N,3,S,S] 0..255
         sid = wp.to_torch(self.shape_id).view(torch.int32).long()

@@ -141,3 +141,27 @@ def test_simulate_with_actions_moves_the_targets_like_step(env_factory):
     env.simulate(a)
     tgt = env._tgt[:, env._hc : env._hc + env.num_actions]
     assert torch.allclose(tgt, env.action_to_target(a))
+
+
+def test_collide_every_reuses_the_contact_set_between_passes(env_factory):
+    """``collide_every=k``: one collision pass per k substeps; the solver still sees the contacts in between."""
+    from dexmani_warp.tasks import SimCfg
+
+    counts = {}
+    for k in (1, 3):
+        env = env_factory("cap", seed=2, sim=SimCfg(use_graph=False, collide_every=k))
+        calls = [0]
+        collide = env._pipe.collide
+
+        def counted(*a, collide=collide, calls=calls):
+            calls[0] += 1
+            return collide(*a)
+
+        env._pipe.collide = counted
+        for _ in range(3):
+            env.step(torch.full((2, env.num_actions), 0.3))
+        counts[k] = calls[0]
+        assert int(env._contacts.rigid_contact_count.numpy()[0]) > 0
+        assert torch.isfinite(env.joint_q).all()
+    subs = SimCfg().substeps
+    assert counts == {1: 3 * subs, 3: 3 * subs // 3}

@@ -61,6 +61,7 @@ def test_sim_overrides_from_the_command_line():
         (["njmax=many"], "SimCfg.njmax"),
         (["use_graph=maybe"], "SimCfg.use_graph"),
         (["broad_phase=bvh"], "SimCfg.broad_phase"),
+        (["collide_every=0"], "SimCfg.collide_every"),
         (["dt"], "field=value"),
     ]:
         with pytest.raises(ValueError, match=msg):

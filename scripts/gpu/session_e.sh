@@ -1,0 +1,87 @@
+#!/usr/bin/env bash
+# GPU session E, in three device calls on one warm machine (each call <= 10 min; logs stay in runs/gpu_e there):
+#   OUT=$OUT bash scripts/gpu/session_e.sh vision    guidance + vision (render split into raytrace / shading,
+#                                                    eager and compiled encoder) + PPO-vs-DexMani iteration bench
+#                                                    (encoder every 1 / 4, compiled), then the step profile of
+#                                                    the defaults (#7 first: the first CUDA process also compiles
+#                                                    the Warp/Newton kernels, ~4 min on a fresh machine)
+#   OUT=$OUT bash scripts/gpu/session_e.sh sim       profile of collide_every=2; LEAP + cap throughput at 8192 for
+#                                                    the defaults, the old settings and collide_every=2; then
+#                                                    starts PPO (defaults) and DexMani (encoder every 4,
+#                                                    compiled) detached (setsid), same env-step budget, and runs
+#                                                    the dt check at scale beside them
+#   OUT=$OUT bash scripts/gpu/session_e.sh collect   waits for the two trainings (up to WAIT_S), packs
+# Benchmarks run alone on the GPU; only the two trainings share it (with each other).
+set -uo pipefail
+OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
+export PYTHONUNBUFFERED=1
+ITERS=${ITERS:-30}; BENCH_S=${BENCH_S:-540}; WAIT_S=${WAIT_S:-560}
+
+left() { echo $((BENCH_S - SECONDS)); }
+quiet() { grep -v "^Module\|^ \|^)\|Model:\|MLP\|Linear\|ELU"; }
+
+trainings() {  # detached from the device call (setsid): outlives it while the machine stays warm
+  python train/run.py --task cap --hand leap --method ppo --iterations "$ITERS" --max-minutes 6 --eval-envs 256 \
+    --save-every 10 --out runs/cap_leap_ppo > "$LOG/train_ppo.log" 2>&1 &
+  python train/run.py --task cap --hand leap --method dexmani --encode-every 4 --compile-encoder \
+    --iterations "$ITERS" --max-minutes 6 --eval-envs 256 --save-every 10 --out runs/cap_leap_dexmani \
+    > "$LOG/train_dexmani.log" 2>&1 &
+  wait
+  echo done > "$LOG/trainings.done"
+}
+
+progress() { for m in ppo dexmani; do echo "$m: $(tail -n 1 runs/cap_leap_$m/curve.csv 2>/dev/null)"; done; }
+
+pack() {
+  for m in ppo dexmani; do
+    for f in curve.csv eval.json; do cp "runs/cap_leap_$m/$f" "$LOG/${f%.*}_$m.${f##*.}" 2>/dev/null; done
+  done
+  tar -czf "$OUT/logs.tgz" "$LOG"
+}
+
+throughput() {  # $1 = label, rest = --sim overrides
+  local label=$1; shift
+  [ $# -gt 0 ] && set -- --sim "$@"
+  [ "$(left)" -gt 70 ] && timeout "$(left)" python bench/sim_throughput.py --hands leap --tasks --sizes 8192 \
+    --steps 20 --out "$LOG/sim_$label.json" "$@" 2>&1 | tee "$LOG/sim_$label.txt" | grep "^|\|^device"
+}
+
+case "${1:-vision}" in
+vision)
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
+  timeout "$(left)" python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 --compile-encoder \
+    --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | quiet
+  pack
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 \
+    | tee "$LOG/sim_profile.txt" | grep -v "^Module"
+  pack
+  ;;
+sim)
+  [ -s "$LOG/sim_profile.txt" ] && grep -q "full env.step" "$LOG/sim_profile.txt" \
+    || timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 | tee "$LOG/sim_profile.txt" | grep -v "^Module"
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 --sim collide_every=2 2>&1 \
+    | tee "$LOG/sim_profile_collide2.txt" | grep -v "^Module"
+  pack
+  throughput defaults
+  throughput old contact_gap=0.01 iterations=20
+  throughput collide2 collide_every=2
+  # the trainings start now; the dt check runs beside them (its accuracy columns do not depend on the GPU
+  # being shared, its env-steps/s column does)
+  setsid nohup bash "$0" _trainings > "$LOG/trainings.log" 2>&1 < /dev/null &
+  pack
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
+    --dts 120 240 480 --ref 960 --variants contact_gap=0.01,iterations=20 collide_every=2 collide_every=3 2>&1 \
+    | tee "$LOG/dt_accuracy.txt" | grep -v "^Module"
+  progress; pack
+  ;;
+_trainings) trainings ;;
+collect)
+  while [ ! -f "$LOG/trainings.done" ] && [ "$SECONDS" -lt $((WAIT_S - 30)) ]; do
+    sleep 30; progress; pack
+  done
+  progress; pack
+  for m in ppo dexmani; do cat "runs/cap_leap_$m/eval.json" 2>/dev/null; echo; done
+  tail -n 40 "$LOG/train_dexmani.log" | tr '\r' '\n' | grep -v "^Module" | tail -n 15
+  ;;
+*) echo "usage: session_e.sh {vision|sim|collect}"; exit 2 ;;
+esac
