@@ -12,6 +12,7 @@ Target (DESIGN.md): whole guidance <= 1 ms per control step at 8192 envs on an H
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import torch
@@ -119,7 +120,11 @@ def bench_vision(args, device, run) -> None:
     print(f"vision    task={args.task} hand={args.hand} envs={N} image={S}px history={H} prior={src}")
     print(f"  {'render (SensorCamera + DR)':42s} {run(cam.render, args.steps):8.3f} ms / control step")
     print(f"  {'  of which raytrace (refit + SensorCamera)':42s} {run(cam.raytrace, args.steps):8.3f} ms")
-    print(f"  {'  of which shading + DR (torch)':42s} {run(cam.shade, args.steps):8.3f} ms")
+    print(f"  {'  of which shading + DR (Warp kernel)':42s} {run(cam.shade, args.steps):8.3f} ms")
+    fused = cam.cfg
+    cam.cfg = dataclasses.replace(fused, shading="torch")
+    print(f"  {'  shading + DR as torch ops (before)':42s} {run(cam.shade, args.steps):8.3f} ms")
+    cam.cfg = fused
     t_enc = run(lambda: prior.encode(rgb_hist, tac), args.steps)
     print(f"  {'encoder z = F(rgb, tactile)':42s} {t_enc:8.3f} ms / control step")
     if args.compile_encoder:

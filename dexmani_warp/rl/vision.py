@@ -2,8 +2,9 @@
 
 One camera per env, placed in the hand's *wrist frame* (default: beside and above the palm, looking at the
 grasp region, as in the paper's setup), so it follows whatever pose the task gives the hand. Newton
-raytraces albedo, normals and shape ids for all envs in one call; shading and randomisation are batched
-torch ops on the GPU (no host sync):
+raytraces albedo, normals and shape ids for all envs in one call; shading and the per-frame randomisation are
+one fused Warp kernel (``shade_kernel``, one thread per pixel; ``CameraConfig(shading="torch")`` runs the same
+maths as torch ops), with no host sync:
 
 | randomisation (supplement table) | when | here |
 |---|---|---|
@@ -41,6 +42,46 @@ class CameraConfig:
     noise: float = 5.0  # pixel units, U[-x, x] per pixel per frame
     object_labels: tuple[str, ...] = ("cap", "object", "faucet", "handle", "bottle")  # shape/body label keys
     seed: int = 0
+    shading: str = "warp"  # "warp": one fused kernel per frame | "torch": the same maths as torch ops
+
+    def __post_init__(self) -> None:
+        if self.shading not in ("warp", "torch"):
+            raise ValueError(f"CameraConfig.shading: expected 'warp' or 'torch', got {self.shading!r}")
+
+
+@wp.kernel
+def shade_kernel(
+    albedo: wp.array3d(dtype=wp.uint32),  # [N,S,S] packed RGBA (R in the low byte)
+    normal: wp.array3d(dtype=wp.vec3f),  # [N,S,S] world normals
+    shape_id: wp.array3d(dtype=wp.int32),  # [N,S,S] hit shape, < 0 or >= num_shapes: no hit
+    is_object: wp.array(dtype=wp.int32),  # [num_shapes] 1 = manipulated object
+    obj_color: wp.array2d(dtype=wp.float32),  # [N,3] in [0,1]
+    light: wp.array2d(dtype=wp.float32),  # [N,3] unit direction
+    gain: wp.array(dtype=wp.float32),  # [N] contrast factor
+    offset: wp.array(dtype=wp.float32),  # [N] 128 (1 - gain) + brightness
+    background: wp.vec3f,
+    ambient: float,
+    noise: float,  # U[-noise, noise] per pixel and channel
+    seed: int,
+    out: wp.array4d(dtype=wp.uint8),  # [N,3,S,S]
+):
+    """One thread per pixel: object colour, Lambert + ambient, contrast / brightness / noise, round, clamp."""
+    n, y, x = wp.tid()
+    sid = shape_id[n, y, x]
+    hit = sid >= 0 and sid < is_object.shape[0]
+    lam = wp.abs(wp.dot(normal[n, y, x], wp.vec3f(light[n, 0], light[n, 1], light[n, 2])))
+    shade = ambient + (1.0 - ambient) * lam
+    a = albedo[n, y, x]
+    rng = wp.rand_init(seed, (n * out.shape[2] + y) * out.shape[3] + x)
+    for c in range(3):
+        v = background[c]
+        if hit:
+            if is_object[sid] != 0:
+                v = 255.0 * obj_color[n, c] * shade
+            else:
+                v = float((a >> wp.uint32(8 * c)) & wp.uint32(255)) * shade
+        v = gain[n] * v + offset[n] + noise * (2.0 * wp.randf(rng) - 1.0)
+        out[n, c, y, x] = wp.uint8(wp.clamp(wp.round(v), 0.0, 255.0))
 
 
 def matrix_to_quat(R: torch.Tensor) -> torch.Tensor:
@@ -142,6 +183,11 @@ class RobotCamera:
         self.worlds = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=model.device)
         self.cam_xf = torch.zeros(n, 7, device=self.device)
         self.is_object = self._object_lut(model)
+        self.is_object_i32 = wp.from_torch(self.is_object[:-1].to(torch.int32).contiguous())
+        self.shape_id_i32 = wp.array(
+            ptr=self.shape_id.ptr, dtype=wp.int32, shape=self.shape_id.shape, device=self.shape_id.device
+        )  # the same buffer, read as signed (no hit = 0xFFFFFFFF = -1)
+        self._frame = 0
         self.gen = torch.Generator(device=self.device).manual_seed(cfg.seed)
         z3 = torch.zeros(n, 3, device=self.device)
         self.eye_off, self.look_off = z3.clone(), z3.clone()
@@ -217,8 +263,49 @@ class RobotCamera:
                 world_indices=self.worlds,
             )
 
+    def _frame_dr(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-env contrast gain and offset [N] of this frame (identity without randomisation)."""
+        c, n = self.cfg, self.num_envs
+        if not c.randomize:
+            return torch.ones(n, device=self.device), torch.zeros(n, device=self.device)
+        ctr = c.contrast * self._u(n)
+        gain = 259.0 * (ctr + 255.0) / (255.0 * (259.0 - ctr))
+        return gain, 128.0 * (1.0 - gain) + c.brightness * self._u(n)
+
     def shade(self) -> torch.Tensor:
         """The last raytrace's buffers -> [N,3,S,S] uint8: object colour, Lambert + ambient, per-frame DR."""
+        return self._shade_warp() if self.cfg.shading == "warp" else self._shade_torch()
+
+    def _shade_warp(self) -> torch.Tensor:
+        c, n, S = self.cfg, self.num_envs, self.S
+        gain, offset = self._frame_dr()
+        out = torch.empty(n, 3, S, S, dtype=torch.uint8, device=self.device)
+        self._frame += 1  # host counter: a new noise pattern per frame without a host sync
+        seed = c.seed * 1_000_003 + self._frame
+        with wp.ScopedStream(warp_stream(torch.device(self.device))):
+            wp.launch(
+                shade_kernel,
+                dim=(n, S, S),
+                inputs=[
+                    self.albedo,
+                    self.normal,
+                    self.shape_id_i32,
+                    self.is_object_i32,
+                    wp.from_torch(self.obj_color),
+                    wp.from_torch(self.light),
+                    wp.from_torch(gain),
+                    wp.from_torch(offset),
+                    wp.vec3f(*c.background),
+                    float(c.ambient),
+                    float(c.noise) if c.randomize else 0.0,
+                    int(seed % (2**31)),
+                    wp.from_torch(out, dtype=wp.uint8),
+                ],
+                device=self.albedo.device,
+            )
+        return out
+
+    def _shade_torch(self) -> torch.Tensor:
         c, n = self.cfg, self.num_envs
         alb = wp.to_torch(self.albedo).view(torch.uint8).view(n, self.S, self.S, 4)[..., :3].float()
         alb = alb.permute(0, 3, 1, 2)  # [N,3,S,S] 0..255
@@ -232,8 +319,7 @@ class RobotCamera:
         img = alb * (c.ambient + (1.0 - c.ambient) * lam)
         img = torch.where(hit[:, None], img, self.bg)
         if c.randomize:
-            ctr = c.contrast * self._u(n, 1, 1, 1)
-            f = 259.0 * (ctr + 255.0) / (255.0 * (259.0 - ctr))
-            img = f * (img - 128.0) + 128.0 + c.brightness * self._u(n, 1, 1, 1)
+            gain, offset = self._frame_dr()
+            img = gain.view(n, 1, 1, 1) * img + offset.view(n, 1, 1, 1)
             img = img + c.noise * self._u(*img.shape)
         return img.round().clamp(0, 255).to(torch.uint8)

@@ -47,3 +47,19 @@ def test_renders_the_hand_with_randomisation(env):
     assert not torch.equal(dr.eye_off[0], eye0[0]) and torch.equal(dr.eye_off[1:], eye0[1:])
     xf = dr.camera_transforms()
     assert xf.shape == (3, 7) and torch.allclose(xf[:, 3:].norm(dim=-1), torch.ones(3))
+
+
+def test_fused_shading_kernel_equals_the_torch_shading(env):
+    """The Warp shading kernel (default) and the torch ops compute the same image from the same raytrace."""
+    for cfg in (dict(randomize=False), dict(seed=3, noise=0.0)):
+        fused = RobotCamera(env, CameraConfig(shading="warp", **cfg), image_size=32)
+        plain = RobotCamera(env, CameraConfig(shading="torch", **cfg), image_size=32)
+        a, b = fused.render(), plain.render()
+        assert a.shape == b.shape and a.dtype == b.dtype == torch.uint8
+        assert (a.int() - b.int()).abs().max() <= 1  # float rounding at .5 only
+    noisy = RobotCamera(env, CameraConfig(seed=3), image_size=32)
+    a, b = noisy.render(), noisy.render()
+    d = a.float() - b.float()
+    assert not torch.equal(a, b) and d.abs().mean() < 40  # a new noise pattern every frame, bounded
+    with pytest.raises(ValueError, match="CameraConfig.shading"):
+        CameraConfig(shading="cuda")
