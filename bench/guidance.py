@@ -152,7 +152,12 @@ def bench_iteration(args, device) -> None:
         runs.append(("dexmani", args.encode_every, False))
     if args.compile_encoder:
         runs.append(("dexmani", args.encode_every, True))
-    res = {}
+    mcfg0 = MethodConfig(ppo=ppo_preset(args.preset))
+    print(
+        f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
+        f"steps/iter={mcfg0.ppo.num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
+    )
+    tp = None
     for method, every, compiled in runs:
         mcfg = MethodConfig(ppo=ppo_preset(args.preset), encode_every=every)
         prior = None if method == "ppo" else _prior(args.prior, "dexmani", device)[0]
@@ -193,23 +198,21 @@ def bench_iteration(args, device) -> None:
         if device.type == "cuda":
             torch.cuda.synchronize()
         n = args.iterations
-        res[(method, every, compiled)] = ((time.perf_counter() - t) / n, spent[0] / n, upd[0] / n)
+        td, tg, ud = (time.perf_counter() - t) / n, spent[0] / n, upd[0] / n
         del runner, wenv
-    mcfg = MethodConfig(ppo=ppo_preset(args.preset))
-    print(
-        f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
-        f"steps/iter={mcfg.ppo.num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
-    )
-    tp, _, up = res[("ppo", 1, False)]
-    print(f"  PPO      {tp:8.3f} s / iteration  (rollout {tp - up:.3f} s, update {up:.3f} s)")
-    for (method, every, compiled), (td, tg, ud) in res.items():
-        if method == "ppo":
+        if method == "ppo":  # printed as each run ends (a time limit keeps what finished)
+            tp = td
+            print(
+                f"  PPO      {td:8.3f} s / iteration  (rollout {td - ud:.3f} s, update {ud:.3f} s)",
+                flush=True,
+            )
             continue
         enc = f"encoder every {every}{', torch.compile' if compiled else ''}"
         share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
         print(
             f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {enc}; rollout {td - ud:.3f} s, "
-            f"update {ud:.3f} s; {share})"
+            f"update {ud:.3f} s; {share})",
+            flush=True,
         )
 
 

@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
-# GPU session E, in three device calls on one warm machine (each call <= 10 min; logs stay in runs/gpu_e there):
+# GPU session E, in device calls on one warm machine (each call <= 10 min; logs stay in runs/gpu_e there):
 #   OUT=$OUT bash scripts/gpu/session_e.sh vision    guidance + vision (render split into raytrace / shading,
 #                                                    eager and compiled encoder) + PPO-vs-DexMani iteration bench
-#                                                    (encoder every 1 / 4, compiled), then the step profile of
-#                                                    the defaults (#7 first: the first CUDA process also compiles
-#                                                    the Warp/Newton kernels, ~4 min on a fresh machine)
-#   OUT=$OUT bash scripts/gpu/session_e.sh sim       profile of collide_every=2; LEAP + cap throughput at 8192 for
-#                                                    the defaults, the old settings and collide_every=2; then
-#                                                    starts PPO (defaults) and DexMani (encoder every 4,
-#                                                    compiled) detached (setsid), same env-step budget, and runs
-#                                                    the dt check at scale beside them
+#                                                    (encoder every 1 / 4, compiled); then LEAP + cap throughput
+#                                                    at 8192 for the defaults, collide_every=2 and the old
+#                                                    settings (the first CUDA process also compiles the
+#                                                    Warp/Newton kernels, ~4 min on a fresh machine)
+#   OUT=$OUT bash scripts/gpu/session_e.sh sim       step profiles (defaults, collide_every=2); with TRAIN=1
+#                                                    (default) starts PPO (defaults) and DexMani (encoder every 4,
+#                                                    compiled) detached (setsid), same env-step budget; the dt
+#                                                    check at scale
 #   OUT=$OUT bash scripts/gpu/session_e.sh collect   waits for the two trainings (up to WAIT_S), packs
 # Benchmarks run alone on the GPU; only the two trainings share it (with each other).
 set -uo pipefail
@@ -49,26 +49,25 @@ throughput() {  # $1 = label, rest = --sim overrides
 case "${1:-vision}" in
 vision)
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
-  timeout "$(left)" python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 --compile-encoder \
-    --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | quiet
+  timeout $(($(left) - 150)) python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 \
+    --compile-encoder --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | quiet
   pack
-  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 \
-    | tee "$LOG/sim_profile.txt" | grep -v "^Module"
+  throughput defaults  # >= 150 s are kept for it
+  pack
+  throughput collide2 collide_every=2
+  pack
+  throughput old contact_gap=0.01 iterations=20
   pack
   ;;
 sim)
-  [ -s "$LOG/sim_profile.txt" ] && grep -q "full env.step" "$LOG/sim_profile.txt" \
-    || timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 | tee "$LOG/sim_profile.txt" | grep -v "^Module"
+  timeout "$(left)" python bench/sim_profile.py --steps 10 2>&1 | tee "$LOG/sim_profile.txt" | grep -v "^Module"
+  pack
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/sim_profile.py --steps 10 --sim collide_every=2 2>&1 \
     | tee "$LOG/sim_profile_collide2.txt" | grep -v "^Module"
   pack
-  throughput defaults
-  throughput old contact_gap=0.01 iterations=20
-  throughput collide2 collide_every=2
-  # the trainings start now; the dt check runs beside them (its accuracy columns do not depend on the GPU
-  # being shared, its env-steps/s column does)
-  setsid nohup bash "$0" _trainings > "$LOG/trainings.log" 2>&1 < /dev/null &
-  pack
+  # the trainings (TRAIN=1) start now; the dt check runs beside them (its accuracy columns do not depend on
+  # the GPU being shared, its env-steps/s column does)
+  [ "${TRAIN:-1}" = 1 ] && setsid nohup bash "$0" _trainings > "$LOG/trainings.log" 2>&1 < /dev/null &
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
     --dts 120 240 480 --ref 960 --variants contact_gap=0.01,iterations=20 collide_every=2 collide_every=3 2>&1 \
     | tee "$LOG/dt_accuracy.txt" | grep -v "^Module"
