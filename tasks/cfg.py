@@ -20,8 +20,8 @@ class SimCfg:
     njmax: int = 200  # constraint rows per world
     nconmax: int = 100  # contact points per world
     contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
-    # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps (the
-    # solver recomputes each contact's distance from the current body poses; new contacts appear at the next pass)
+    # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
+    # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
     collide_every: int = 1
     friction: float = 1.0  # shape friction coefficient of hand and object
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)

@@ -102,6 +102,21 @@ def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
     return np.mean(pts, axis=0)
 
 
+def _filter_fixed_bases_from_ground(builder, ground: int, base_bodies: np.ndarray) -> None:
+    """No collision pairs between the table and the objects' fixed bases (bottle, faucet base).
+
+    Both are immovable: SolverMuJoCo drops their contacts anyway, but Newton's narrow phase would still
+    compute them every pass (≈ 4 per world on Unscrew Cap). ``base_bodies`` [N]: global body index per world
+    (a negative entry, a free object, has none).
+    """
+    wanted = set((base_bodies[base_bodies >= 0]).tolist())
+    if not wanted:
+        return
+    for s, body in enumerate(builder.shape_body):
+        if body in wanted:
+            builder.add_shape_collision_filter_pair(s, ground)
+
+
 def build_scene(cfg: TaskCfg, entries: list) -> Scene:
     """Build the model: ``cfg.num_envs`` worlds, manifest entry ``entries[k]`` in one block of worlds."""
     from dexmani_warp.hands import add_hand, load_hand
@@ -148,12 +163,14 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
             f"{cfg.task}/{cfg.split}: objects give different world layouts "
             f"(bodies, coords, dofs, object coord, hand coord): {sorted(layouts)}"
         )
-    main.add_ground_plane()
-    model = main.finalize(device=cfg.device)
-
+    ground = main.add_ground_plane()
     bodies_pw = tmpl.body_count
     base = np.arange(n) * bodies_pw
     obj_of_world = np.repeat(np.arange(len(placed)), counts[counts > 0])
+    fixed = np.array([placed[i].base_body for i in obj_of_world])
+    _filter_fixed_bases_from_ground(main, ground, np.where(fixed >= 0, base + fixed, -1))
+    model = main.finalize(device=cfg.device)
+
     grp = [hands[i] for i in obj_of_world]
     tip_body = np.array(
         [[b + base[w] if b >= 0 else -1 for b in h.fingertip_body] for w, h in enumerate(grp)]

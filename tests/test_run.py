@@ -143,6 +143,10 @@ def test_method_flag_errors_and_default_fallback(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit, match="does not exist") as e:
         run.main(["--method", "vta-e", "--device", "cpu"])
     assert want in str(e.value)
+    # the encoder is compiled by default on CUDA only (None = by device); both ways can be forced
+    assert run.parse_args([]).compile_encoder is None
+    assert run.parse_args(["--no-compile-encoder"]).compile_encoder is False
+    assert run.parse_args(["--compile-encoder"]).compile_encoder is True
     # implicit default: dexmani with its shipped prior, or ppo (with a note) while that prior is missing
     assert run.resolve_method(run.parse_args([])) == ("ppo", "energy", None)
     assert "falls back to --method ppo" in capsys.readouterr().out

@@ -105,8 +105,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument(
         "--compile-encoder",
-        action="store_true",
-        help="run the frozen encoder through torch.compile (falls back to eager with a warning)",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="run the frozen encoder through torch.compile (falls back to eager with a warning); default: on "
+        "CUDA (1.96x faster at 8192 envs on an H100, docs/benchmarks.md), off on CPU",
     )
     p.add_argument("--objects-root", default="", help="objects folder (default: assets_usd/objects)")
     p.add_argument(
@@ -352,7 +354,7 @@ def main(argv=None) -> int:
         guidance,
         args.seed,
         args.encode_every,
-        args.compile_encoder,
+        args.compile_encoder if args.compile_encoder is not None else str(device).startswith("cuda"),
     )
     runner = make_runner_class()(train_env, cfg, log_dir=out if rank == 0 else None, device=device)
     curve, next_it = [], 0

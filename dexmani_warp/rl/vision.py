@@ -183,7 +183,8 @@ class RobotCamera:
         self.worlds = wp.array(np.arange(n, dtype=np.int32), dtype=wp.int32, device=model.device)
         self.cam_xf = torch.zeros(n, 7, device=self.device)
         self.is_object = self._object_lut(model)
-        self.is_object_i32 = wp.from_torch(self.is_object[:-1].to(torch.int32).contiguous())
+        self._is_object_t = self.is_object[:-1].to(torch.int32).contiguous()  # kept alive for the kernel
+        self.is_object_i32 = wp.from_torch(self._is_object_t)
         self.shape_id_i32 = wp.array(
             ptr=self.shape_id.ptr, dtype=wp.int32, shape=self.shape_id.shape, device=self.shape_id.device
         )  # the same buffer, read as signed (no hit = 0xFFFFFFFF = -1)

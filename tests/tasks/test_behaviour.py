@@ -144,7 +144,7 @@ def test_simulate_with_actions_moves_the_targets_like_step(env_factory):
 
 
 def test_collide_every_reuses_the_contact_set_between_passes(env_factory):
-    """``collide_every=k``: one collision pass per k substeps; the solver still sees the contacts in between."""
+    """``collide_every=k``: one collision pass per k substeps; the solver sees the contacts in between."""
     from dexmani_warp.tasks import SimCfg
 
     counts = {}
@@ -165,3 +165,30 @@ def test_collide_every_reuses_the_contact_set_between_passes(env_factory):
         assert torch.isfinite(env.joint_q).all()
     subs = SimCfg().substeps
     assert counts == {1: 3 * subs, 3: 3 * subs // 3}
+
+
+def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics(monkeypatch):
+    """No table pairs for a bottle welded to the world (its contacts were dropped by the solver anyway)."""
+    from dexmani_warp.tasks import make_env, scene
+
+    def table_base_pairs(env):
+        m = env.model
+        world, body = m.shape_world.numpy(), m.shape_body.numpy()
+        bases = {i for i, label in enumerate(m.body_label) if label.endswith("object/base")}
+        assert len(bases) == env.num_envs
+        pairs = m.shape_contact_pairs.numpy()
+        return sum(
+            1 for a, b in pairs if (world[a] < 0 and body[b] in bases) or (world[b] < 0 and body[a] in bases)
+        )
+
+    filtered = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_00",))
+    monkeypatch.setattr(scene, "_filter_fixed_bases_from_ground", lambda *a: None)
+    plain = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_00",))
+    assert table_base_pairs(filtered) == 0 < table_base_pairs(plain)
+    gen = torch.Generator().manual_seed(1)
+    for _ in range(4):
+        a = torch.rand(2, filtered.num_actions, generator=gen) * 2 - 1
+        filtered.step(a)
+        plain.step(a)
+    err = (filtered.joint_q - plain.joint_q).abs().max()
+    assert err < 1e-4, err
