@@ -1,4 +1,4 @@
-"""The simulation benchmarks run end to end on the CPU (smoke runs: what they print, not how fast)."""
+"""The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print, not speed)."""
 
 import importlib.util
 import json
@@ -47,3 +47,17 @@ def test_dt_accuracy_compares_variants_with_the_reference(capsys):
     labels = [r.split("|")[1].strip() for r in rows[1:]]
     assert labels == ["1/240", "contact_gap=0.01,iterations=20", "1/480 (reference)"]
     assert rows[-1].split("|")[2].strip() == "0.0000"  # the reference against itself
+
+
+def test_guidance_bench_vision_and_iteration_parts(capsys):
+    """The parts GPU session scripts rely on: render split, both shadings, encoder, PPO vs DexMani rows."""
+    _load("guidance").main(
+        ["--device", "cpu", "--envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
+        + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
+    )
+    out = capsys.readouterr().out
+    for part in ("whole guidance step", "of which raytrace", "shading + DR (Warp kernel)", "as torch ops"):
+        assert part in out, part
+    assert "encoder z = F(rgb, tactile)" in out and "collide_every=2" in out
+    rows = [line for line in out.splitlines() if line.lstrip().startswith(("PPO ", "DexMani "))]
+    assert len(rows) == 3 and "encoder every 2" in rows[-1] and "update" in rows[-1]
