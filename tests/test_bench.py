@@ -1,4 +1,4 @@
-"""The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print, not speed)."""
+"""The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print)."""
 
 import importlib.util
 import json
