@@ -17,6 +17,7 @@ OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
 export PYTHONUNBUFFERED=1
 ITERS=${ITERS:-30}; BENCH_S=${BENCH_S:-540}; WAIT_S=${WAIT_S:-560}
 
+source "$(dirname "$0")/common.sh"  # progress, pack_curves
 left() { echo $((BENCH_S - SECONDS)); }
 quiet() { grep -v "^Module\|^ \|^)\|Model:\|MLP\|Linear\|ELU"; }
 
@@ -30,12 +31,8 @@ trainings() {  # detached from the device call (setsid): outlives it while the m
   echo done > "$LOG/trainings.done"
 }
 
-progress() { for m in ppo dexmani; do echo "$m: $(tail -n 1 runs/cap_leap_$m/curve.csv 2>/dev/null)"; done; }
-
 pack() {
-  for m in ppo dexmani; do
-    for f in curve.csv eval.json; do cp "runs/cap_leap_$m/$f" "$LOG/${f%.*}_$m.${f##*.}" 2>/dev/null; done
-  done
+  pack_curves
   tar -czf "$OUT/logs.tgz" "$LOG"
 }
 
