@@ -152,10 +152,9 @@ def bench_iteration(args, device) -> None:
         runs.append(("dexmani", args.encode_every, False))
     if args.compile_encoder:
         runs.append(("dexmani", args.encode_every, True))
-    mcfg0 = MethodConfig(ppo=ppo_preset(args.preset))
     print(
         f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
-        f"steps/iter={mcfg0.ppo.num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
+        f"steps/iter={ppo_preset(args.preset).num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
     )
     tp = None
     for method, every, compiled in runs:
