@@ -24,6 +24,7 @@ class SimCfg:
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
     collide_every: int = 1
     friction: float = 1.0  # shape friction coefficient of hand and object
+    filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
     # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
     rigid_contact_max: int = -1

@@ -167,8 +167,9 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
     bodies_pw = tmpl.body_count
     base = np.arange(n) * bodies_pw
     obj_of_world = np.repeat(np.arange(len(placed)), counts[counts > 0])
-    fixed = np.array([placed[i].base_body for i in obj_of_world])
-    _filter_fixed_bases_from_ground(main, ground, np.where(fixed >= 0, base + fixed, -1))
+    if cfg.sim.filter_fixed_bases:
+        fixed = np.array([placed[i].base_body for i in obj_of_world])
+        _filter_fixed_bases_from_ground(main, ground, np.where(fixed >= 0, base + fixed, -1))
     model = main.finalize(device=cfg.device)
 
     grp = [hands[i] for i in obj_of_world]

@@ -53,7 +53,7 @@ vision)
   pack
   throughput collide2 collide_every=2
   pack
-  throughput old contact_gap=0.01 iterations=20
+  throughput old contact_gap=0.01 iterations=20 filter_fixed_bases=false  # = session D's settings
   pack
   ;;
 sim)
@@ -66,7 +66,8 @@ sim)
   # the GPU being shared, its env-steps/s column does)
   [ "${TRAIN:-1}" = 1 ] && setsid nohup bash "$0" _trainings > "$LOG/trainings.log" 2>&1 < /dev/null &
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
-    --dts 120 240 480 --ref 960 --variants contact_gap=0.01,iterations=20 collide_every=2 collide_every=3 2>&1 \
+    --dts 120 240 480 --ref 960 \
+    --variants contact_gap=0.01,iterations=20,filter_fixed_bases=false collide_every=2 collide_every=3 2>&1 \
     | tee "$LOG/dt_accuracy.txt" | grep -v "^Module"
   progress; pack
   ;;

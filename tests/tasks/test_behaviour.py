@@ -167,9 +167,9 @@ def test_collide_every_reuses_the_contact_set_between_passes(env_factory):
     assert counts == {1: 3 * subs, 3: 3 * subs // 3}
 
 
-def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics(monkeypatch):
+def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
     """No table pairs for a bottle welded to the world (its contacts were dropped by the solver anyway)."""
-    from dexmani_warp.tasks import make_env, scene
+    from dexmani_warp.tasks import SimCfg, make_env
 
     def table_base_pairs(env):
         m = env.model
@@ -182,8 +182,8 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics(mo
         )
 
     filtered = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_00",))
-    monkeypatch.setattr(scene, "_filter_fixed_bases_from_ground", lambda *a: None)
-    plain = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_00",))
+    unfiltered = SimCfg(filter_fixed_bases=False)
+    plain = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_00",), sim=unfiltered)
     assert table_base_pairs(filtered) == 0 < table_base_pairs(plain)
     gen = torch.Generator().manual_seed(1)
     for _ in range(4):
