@@ -1,5 +1,9 @@
-# Helpers shared by the session scripts (sourced; they read LOG and OUT from the caller).
+# Helpers shared by the session scripts (sourced; they read BENCH_S, LOG and OUT from the caller).
+# left: seconds of the phase's budget left; quiet: drops module-load and model-print lines;
 # progress: last curve row of the two LEAP + cap trainings; pack_curves: copy their curves and evals into $LOG.
+
+left() { echo $((BENCH_S - SECONDS)); }
+quiet() { grep -v "^Module\|^ \|^)\|Model:\|MLP\|Linear\|ELU"; }
 
 progress() { for m in ppo dexmani; do echo "$m: $(tail -n 1 runs/cap_leap_$m/curve.csv 2>/dev/null)"; done; }
 

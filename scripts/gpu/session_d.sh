@@ -17,9 +17,7 @@ OUT=${OUT:-runs/gpu}; LOG=runs/gpu_d; mkdir -p "$OUT" "$LOG"
 export PYTHONUNBUFFERED=1
 ITERS=${ITERS:-40}; BENCH_S=${BENCH_S:-500}; WAIT_S=${WAIT_S:-560}
 
-source "$(dirname "$0")/common.sh"  # progress, pack_curves
-left() { echo $((BENCH_S - SECONDS)); }
-quiet() { grep -v "^Module\|^ \|^)\|Model:\|MLP\|Linear\|ELU"; }
+source "$(dirname "$0")/common.sh"  # left, quiet, progress, pack_curves
 
 trainings() {  # detached from the device call (setsid): outlives it while the machine stays warm
   for m in ppo dexmani; do

@@ -17,9 +17,7 @@ OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
 export PYTHONUNBUFFERED=1
 ITERS=${ITERS:-30}; BENCH_S=${BENCH_S:-540}; WAIT_S=${WAIT_S:-560}
 
-source "$(dirname "$0")/common.sh"  # progress, pack_curves
-left() { echo $((BENCH_S - SECONDS)); }
-quiet() { grep -v "^Module\|^ \|^)\|Model:\|MLP\|Linear\|ELU"; }
+source "$(dirname "$0")/common.sh"  # left, quiet, progress, pack_curves
 
 trainings() {  # detached from the device call (setsid): outlives it while the machine stays warm
   python train/run.py --task cap --hand leap --method ppo --iterations "$ITERS" --max-minutes 6 --eval-envs 256 \
