@@ -16,7 +16,7 @@ import dataclasses
 import time
 
 import torch
-from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
+from timing import PartTimer, median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
 
 
 def _timer(device: torch.device):
@@ -125,6 +125,13 @@ def bench_vision(args, device, run) -> None:
     cam.cfg = dataclasses.replace(fused, shading="torch")
     print(f"  {'  shading + DR as torch ops (before)':42s} {run(cam.shade, args.steps):8.3f} ms")
     cam.cfg = fused
+    for order in args.render_orders:  # Newton's raytrace thread order: same image, maybe another speed
+        if order != fused.render_order:
+            other = RobotCamera(env, dataclasses.replace(fused, render_order=order), image_size=S)
+            other.raytrace()  # compiles this order's kernel
+            label = f"  raytrace, render_order={order}"
+            print(f"  {label:42s} {run(other.raytrace, args.steps):8.3f} ms")
+            del other
     t_enc = run(lambda: prior.encode(rgb_hist, tac), args.steps)
     print(f"  {'encoder z = F(rgb, tactile)':42s} {t_enc:8.3f} ms / control step")
     if args.compile_encoder:
@@ -164,40 +171,26 @@ def bench_iteration(args, device) -> None:
             prior.compile_encoder()
         wenv, cfg = build_method(method, env, prior, mcfg)
         runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
-        spent, upd = [0.0], [0.0]
-        update = runner.alg.update
-
-        def timed_update(update=update, upd=upd):
-            if device.type == "cuda":
-                torch.cuda.synchronize()
-            t = time.perf_counter()
-            out = update()
-            if device.type == "cuda":
-                torch.cuda.synchronize()
-            upd[0] += time.perf_counter() - t
-            return out
-
-        runner.alg.update = timed_update
+        parts = PartTimer(device)  # CUDA events on the stream: no host syncs added to the rollout
+        parts.wrap(runner.alg, "update", "update")
+        parts.wrap(wenv.env, "step", "task env.step")  # physics, sensing, rewards, resets
         if method == "dexmani":
-            actor, inner = runner.alg.actor, runner.alg.actor.bias
-
-            def timed(obs, a0, inner=inner, spent=spent):
-                t = time.perf_counter()
-                out = inner(obs, a0)
-                if device.type == "cuda":
-                    torch.cuda.synchronize()
-                spent[0] += time.perf_counter() - t
-                return out
-
-            actor.bias = timed
+            parts.wrap(wenv, "_update_history", "vision")  # render + frame history + encoder
+            parts.wrap(wenv.camera, "render", "render")
+            parts.wrap(wenv.prior, "encode", "encoder")
+            parts.wrap(runner.alg.actor, "bias", "guidance")  # Algorithm 1 inside the actor
         runner.learn(1)  # warm-up: compile, allocate
-        spent[0] = upd[0] = 0.0
+        parts.reset()
         t = time.perf_counter()
         runner.learn(args.iterations)
         if device.type == "cuda":
             torch.cuda.synchronize()
         n = args.iterations
-        td, tg, ud = (time.perf_counter() - t) / n, spent[0] / n, upd[0] / n
+        td = (time.perf_counter() - t) / n
+        tot = {k: v[0] / 1e3 / n for k, v in parts.totals().items()}  # s per iteration
+        calls = {k: v[1] / n for k, v in parts.totals().items()}
+        ud = tot["update"]
+        parts.unwrap()  # the task env is shared by the next run
         del runner, wenv
         if method == "ppo":  # printed as each run ends (a time limit keeps what finished)
             tp = td
@@ -205,14 +198,36 @@ def bench_iteration(args, device) -> None:
                 f"  PPO      {td:8.3f} s / iteration  (rollout {td - ud:.3f} s, update {ud:.3f} s)",
                 flush=True,
             )
+            _print_rollout_split(td - ud, tot, calls)
             continue
         enc = f"encoder every {every}{', torch.compile' if compiled else ''}"
-        share = f"guidance {tg:.3f} s = {100 * tg / td:.1f} %, timed with a sync per call"
+        tg = tot.get("guidance", 0.0)
         print(
             f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {enc}; rollout {td - ud:.3f} s, "
-            f"update {ud:.3f} s; {share})",
+            f"update {ud:.3f} s; guidance {tg:.3f} s = {100 * tg / td:.1f} %)",
             flush=True,
         )
+        _print_rollout_split(td - ud, tot, calls)
+
+
+def _print_rollout_split(rollout: float, tot: dict, calls: dict) -> None:
+    """Rollout parts per iteration [s] (GPU time between CUDA events); 'rest' = rollout minus the parts."""
+    vision = tot.get("vision", 0.0)
+    rows = [("task env.step", tot["task env.step"])]
+    if vision:
+        rows += [
+            ("vision", vision),
+            ("  render", tot["render"]),
+            ("  encoder", tot["encoder"]),
+            ("  frame history + reset DR", vision - tot["render"] - tot["encoder"]),
+            ("guidance", tot["guidance"]),
+        ]
+    known = tot["task env.step"] + vision + tot.get("guidance", 0.0)
+    rows.append(("rest (policy, storage, obs)", rollout - known))
+    for name, sec in rows:
+        key = name.strip()
+        c = f" ({calls[key]:.0f} calls)" if key in calls else ""
+        print(f"      {name:28s} {sec:7.3f} s{c}", flush=True)
 
 
 def main(argv=None) -> None:
@@ -227,6 +242,12 @@ def main(argv=None) -> None:
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     ap.add_argument("--steps", type=int, default=50, help="timed repetitions (median reported)")
     ap.add_argument("--vision-envs", type=int, default=0, help="envs for the vision benchmark (0 = skip)")
+    ap.add_argument(
+        "--render-orders",
+        nargs="*",
+        default=["pixel", "view", "tiled"],
+        help="also time the raytrace with these CameraConfig.render_order values (vision bench)",
+    )
     ap.add_argument("--iterations", type=int, default=0, help="PPO vs DexMani rsl_rl iterations (0 = skip)")
     ap.add_argument("--iter-envs", type=int, default=8192, help="envs for the iteration benchmark")
     ap.add_argument(

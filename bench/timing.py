@@ -24,3 +24,57 @@ def median_ms(fn, device: torch.device, steps: int) -> float:
             fn()
             out.append(1e3 * (time.perf_counter() - t))
     return statistics.median(out)
+
+
+class PartTimer:
+    """Total time spent in wrapped methods, per label [ms], without host syncs.
+
+    CUDA: a pair of events on the current stream around each call; summed after one ``synchronize`` in
+    ``totals``. As all the work runs on that stream, a part's span is its GPU time (work queued by the
+    host ahead of it is not counted, unlike a wall-clock timer). CPU: wall time of each call.
+    """
+
+    def __init__(self, device: torch.device):
+        self.cuda = device.type == "cuda"
+        self.spans: dict[str, list] = {}
+        self._wrapped: list[tuple[object, str, bool, object]] = []  # (obj, name, had own attr, old value)
+
+    def wrap(self, obj, name: str, label: str) -> None:
+        """Replace ``obj.name`` (a callable attribute) by a timed call under ``label``."""
+        fn = getattr(obj, name)
+        own = name in getattr(obj, "__dict__", {})
+        self._wrapped.append((obj, name, own, obj.__dict__[name] if own else None))
+
+        def timed(*args, **kw):
+            if self.cuda:
+                a, b = torch.cuda.Event(enable_timing=True), torch.cuda.Event(enable_timing=True)
+                a.record()
+                out = fn(*args, **kw)
+                b.record()
+                self.spans.setdefault(label, []).append((a, b))
+            else:
+                t = time.perf_counter()
+                out = fn(*args, **kw)
+                self.spans.setdefault(label, []).append(1e3 * (time.perf_counter() - t))
+            return out
+
+        setattr(obj, name, timed)
+
+    def reset(self) -> None:
+        self.spans.clear()
+
+    def unwrap(self) -> None:
+        """Put the original methods back (last wrapped first)."""
+        for obj, name, own, old in reversed(self._wrapped):
+            if own:
+                setattr(obj, name, old)
+            else:
+                delattr(obj, name)
+        self._wrapped.clear()
+
+    def totals(self) -> dict[str, tuple[float, int]]:
+        """label -> (total ms, calls) since the last reset."""
+        if self.cuda:
+            torch.cuda.synchronize()
+            return {k: (sum(a.elapsed_time(b) for a, b in v), len(v)) for k, v in self.spans.items()}
+        return {k: (sum(v), len(v)) for k, v in self.spans.items()}

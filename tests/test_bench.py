@@ -59,5 +59,11 @@ def test_guidance_bench_vision_and_iteration_parts(capsys):
     for part in ("whole guidance step", "of which raytrace", "shading + DR (Warp kernel)", "as torch ops"):
         assert part in out, part
     assert "encoder z = F(rgb, tactile)" in out and "collide_every=2" in out
+    assert "render_order=view" in out and "render_order=tiled" in out
     rows = [line for line in out.splitlines() if line.lstrip().startswith(("PPO ", "DexMani "))]
     assert len(rows) == 3 and "encoder every 2" in rows[-1] and "update" in rows[-1]
+    # the rollout split under each run: z every 2 steps -> half as many encoder calls as renders
+    split = out.split(rows[-1])[1]
+    renders = int(split.split("render")[1].split("(")[1].split()[0])
+    encodes = int(split.split("encoder")[1].split("(")[1].split()[0])
+    assert renders == 2 * encodes > 0 and "rest (policy, storage, obs)" in split

@@ -43,10 +43,22 @@ class CameraConfig:
     object_labels: tuple[str, ...] = ("cap", "object", "faucet", "handle", "bottle")  # shape/body label keys
     seed: int = 0
     shading: str = "warp"  # "warp": one fused kernel per frame | "torch": the same maths as torch ops
+    # Newton's raytrace thread order (same image): "pixel" = one pixel of every world, then the next (Newton's
+    # default) | "view" = all pixels of one world, then the next | "tiled" = 16 x 8 pixel tiles of a world
+    render_order: str = "pixel"
 
     def __post_init__(self) -> None:
         if self.shading not in ("warp", "torch"):
             raise ValueError(f"CameraConfig.shading: expected 'warp' or 'torch', got {self.shading!r}")
+        if self.render_order not in RENDER_ORDERS:
+            raise ValueError(
+                f"CameraConfig.render_order: expected one of {', '.join(RENDER_ORDERS)}, "
+                f"got {self.render_order!r}"
+            )
+
+
+# CameraConfig.render_order -> SensorCamera.RenderOrder member
+RENDER_ORDERS = {"pixel": "PIXEL_PRIORITY", "view": "VIEW_PRIORITY", "tiled": "TILED"}
 
 
 @wp.kernel
@@ -173,7 +185,8 @@ class RobotCamera:
         self.root = torch.tensor(find_body_per_world(model, env.hand.root_body), device=self.device)
         r2w = torch.tensor(env.hand.root_to_wrist, dtype=torch.float32, device=self.device)
         self.r2w_p, self.r2w_q = r2w[:3], r2w[3:] / r2w[3:].norm()
-        self.cam = SensorCamera(model)
+        order = getattr(SensorCamera.RenderOrder, RENDER_ORDERS[cfg.render_order])
+        self.cam = SensorCamera(model, default_render_config=SensorCamera.RenderConfig(render_order=order))
         self.rays = SensorCamera.compute_camera_rays_pinhole(
             self.S, self.S, camera_fov=cfg.fov, device=model.device
         )

@@ -11,6 +11,10 @@
 #                                                    compiled) detached (setsid), same env-step budget; the dt
 #                                                    check at scale
 #   OUT=$OUT bash scripts/gpu/session_e.sh collect   waits for the two trainings (up to WAIT_S), packs
+#   OUT=$OUT bash scripts/gpu/session_e.sh solver    (session F, one call on a fresh machine) LEAP + cap throughput
+#                                                    at 8192 with the solver capped at 5 iterations (alone, with
+#                                                    collide_every=2, with 5 line-search iterations too); then
+#                                                    the dt check at scale for the same settings
 # Benchmarks run alone on the GPU; only the two trainings share it (with each other).
 set -uo pipefail
 OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
@@ -69,6 +73,19 @@ sim)
     | tee "$LOG/dt_accuracy.txt" | grep -v "^Module"
   progress; pack
   ;;
+solver)
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
+  throughput it5_collide2 iterations=5 collide_every=2
+  pack
+  throughput it5 iterations=5
+  pack
+  throughput it5_ls5_collide2 iterations=5 ls_iterations=5 collide_every=2
+  pack
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
+    --dts 240 --ref 960 --variants iterations=5 iterations=5,collide_every=2 2>&1 \
+    | tee "$LOG/dt_accuracy_solver.txt" | grep -v "^Module"
+  pack
+  ;;
 _trainings) trainings ;;
 collect)
   while [ ! -f "$LOG/trainings.done" ] && [ "$SECONDS" -lt $((WAIT_S - 30)) ]; do
@@ -78,5 +95,5 @@ collect)
   for m in ppo dexmani; do cat "runs/cap_leap_$m/eval.json" 2>/dev/null; echo; done
   tail -n 40 "$LOG/train_dexmani.log" | tr '\r' '\n' | grep -v "^Module" | tail -n 15
   ;;
-*) echo "usage: session_e.sh {vision|sim|collect}"; exit 2 ;;
+*) echo "usage: session_e.sh {vision|sim|collect|solver}"; exit 2 ;;
 esac

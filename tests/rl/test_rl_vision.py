@@ -63,3 +63,13 @@ def test_fused_shading_kernel_equals_the_torch_shading(env):
     assert not torch.equal(a, b) and d.abs().mean() < 40  # a new noise pattern every frame, bounded
     with pytest.raises(ValueError, match="CameraConfig.shading"):
         CameraConfig(shading="cuda")
+
+
+@pytest.mark.parametrize("order", ["view", "tiled"])
+def test_render_order_changes_only_the_thread_order(env, order):
+    """Newton's raytrace traversal order is a speed setting: the same frames as the default order."""
+    base = RobotCamera(env, CameraConfig(randomize=False), image_size=32).render()
+    other = RobotCamera(env, CameraConfig(randomize=False, render_order=order), image_size=32).render()
+    assert torch.equal(base, other)
+    with pytest.raises(ValueError, match="CameraConfig.render_order"):
+        CameraConfig(render_order="random")
