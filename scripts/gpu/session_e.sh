@@ -15,6 +15,8 @@
 #                                                    at 8192 with the solver capped at 5 iterations (alone, with
 #                                                    collide_every=2, with 5 line-search iterations too); then
 #                                                    the dt check at scale for the same settings
+#   OUT=$OUT bash scripts/gpu/session_e.sh solver2   (next session) the dt check at scale for the iteration caps
+#                                                    (cut from solver), then throughput with caps of 3 and 4
 # Benchmarks run alone on the GPU; only the two trainings share it (with each other).
 set -uo pipefail
 OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
@@ -86,6 +88,19 @@ solver)
     | tee "$LOG/dt_accuracy_solver.txt" | grep -v "^Module"
   pack
   ;;
+solver2)
+  nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
+  [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
+    --dts 240 --ref 960 --variants iterations=5 iterations=5,collide_every=2 iterations=3 \
+    iterations=4,collide_every=2 2>&1 | tee "$LOG/dt_accuracy_solver.txt" | grep -v "^Module"
+  pack
+  throughput it3 iterations=3
+  pack
+  throughput it4_collide2 iterations=4 collide_every=2
+  pack
+  throughput it3_collide2 iterations=3 collide_every=2
+  pack
+  ;;
 _trainings) trainings ;;
 collect)
   while [ ! -f "$LOG/trainings.done" ] && [ "$SECONDS" -lt $((WAIT_S - 30)) ]; do
@@ -95,5 +110,5 @@ collect)
   for m in ppo dexmani; do cat "runs/cap_leap_$m/eval.json" 2>/dev/null; echo; done
   tail -n 40 "$LOG/train_dexmani.log" | tr '\r' '\n' | grep -v "^Module" | tail -n 15
   ;;
-*) echo "usage: session_e.sh {vision|sim|collect|solver}"; exit 2 ;;
+*) echo "usage: session_e.sh {vision|sim|collect|solver|solver2}"; exit 2 ;;
 esac
