@@ -5,7 +5,10 @@ robot-vision cost (SensorCamera render + frozen encoder) per step.
     python bench/guidance.py --envs 64 --device cpu --steps 3 --vision-envs 2   # quick CPU check
     python bench/guidance.py --iterations 5 --iter-envs 8192                   # PPO vs DexMani iteration time
 
-Prints the device, the configuration and per-part milliseconds (CUDA events; medians over --steps).
+Prints the device, the configuration and per-part milliseconds (CUDA events; medians over --steps). The vision
+part splits the render into raytrace and shading and times the raytrace in each ``--render-orders`` thread
+order; the iteration part prints each run's rollout split (task env.step, render, encoder, frame history,
+guidance, rest) from CUDA events around those calls, with no host syncs added.
 Target (DESIGN.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
 """
 
