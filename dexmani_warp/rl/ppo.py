@@ -35,6 +35,9 @@ class PPOCfg:
     activation: str = "elu"
     obs_normalization: bool = True
     save_interval: int = 50  # iterations between checkpoints
+    # rsl_rl's NaN check of every observation group, rewards and dones: a host sync per group and step. Off:
+    # the task envs return finite values by construction (nan_to_num, exploded worlds reset and counted)
+    check_for_nan: bool = False
 
     def to_runner_cfg(self, run_name: str = "", logger: str = "tensorboard") -> dict:
         """The ``train_cfg`` dict of rsl_rl's ``OnPolicyRunner`` (actor and critic as separate MLPModels)."""
@@ -48,7 +51,7 @@ class PPOCfg:
             "save_interval": self.save_interval,
             "run_name": run_name,
             "logger": logger,
-            "check_for_nan": True,
+            "check_for_nan": self.check_for_nan,
             "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
             "algorithm": {
                 "class_name": "PPO",

@@ -1,5 +1,8 @@
-"""rsl_rl's OnPolicyRunner with the two things this project needs on top.
+"""rsl_rl's OnPolicyRunner with the three things this project needs on top.
 
+- **No host sync per step in the logger**: rsl_rl's ``Logger.process_env_step`` finds the finished episodes
+  with ``nonzero`` and copies their returns to the host on every control step, which stalls the GPU queue once
+  per step. :class:`SyncFreeLogger` sums finished episodes on the device and reads them once per iteration.
 - **Atomic checkpoints**: ``save`` writes a temp file then ``os.replace``, so an interrupted run never leaves
   a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
 - **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/
@@ -18,6 +21,7 @@ from dataclasses import dataclass
 import torch
 import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
+from rsl_rl.utils.logger import Logger
 
 from dexmani_warp.atomic import atomic_path
 
@@ -55,8 +59,58 @@ class DistInfo:
         return requested
 
 
+class SyncFreeLogger(Logger):
+    """rsl_rl's Logger (same state and output) with the per-step bookkeeping kept on the device.
+
+    Finished episodes are counted and their returns and lengths summed on the device; ``log`` reads the three
+    sums once per iteration. "Mean reward" and "Mean episode length" are then the means over every episode
+    that ended in the iteration (rsl_rl's own: over the last 100 episodes, a small sample at thousands of
+    envs); an iteration in which none ended keeps the previous values. RND's intrinsic rewards take rsl_rl's
+    path.
+    """
+
+    def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None) -> None:
+        if self.writer is None or intrinsic_rewards is not None:
+            return super().process_env_step(rewards, dones, extras, intrinsic_rewards)
+        if "episode" in extras:
+            self.ep_extras.append(extras["episode"])
+        elif "log" in extras:
+            self.ep_extras.append(extras["log"])
+        self.cur_reward_sum += rewards
+        self.cur_episode_length += 1
+        done = dones > 0
+        ended = torch.stack(
+            [done.sum(), (self.cur_reward_sum * done).sum(), (self.cur_episode_length * done).sum()]
+        ).float()
+        if getattr(self, "_ended", None) is None:
+            self._ended = torch.zeros(3, device=ended.device)  # episodes, return sum, length sum
+        self._ended += ended
+        self.cur_reward_sum.masked_fill_(done, 0.0)
+        self.cur_episode_length.masked_fill_(done, 0.0)
+
+    def flush_episode_sums(self) -> None:
+        """Move the device sums of the episodes ended since the last call into rsl_rl's two buffers."""
+        if getattr(self, "_ended", None) is None:
+            return
+        n, ret, length = self._ended.tolist()  # the one host read per iteration
+        self._ended = None  # made anew by the next step (under the rollout's inference mode)
+        if n > 0:
+            self.rewbuffer.clear()
+            self.rewbuffer.append(ret / n)
+            self.lenbuffer.clear()
+            self.lenbuffer.append(length / n)
+
+    def log(self, *args, **kwargs) -> None:
+        self.flush_episode_sums()
+        super().log(*args, **kwargs)
+
+
 class DexOnPolicyRunner(OnPolicyRunner):
-    """OnPolicyRunner with atomic ``save`` and a device-matched process-group backend."""
+    """OnPolicyRunner with a sync-free logger, atomic ``save`` and a device-matched process-group backend."""
+
+    def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
+        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger.__class__ = SyncFreeLogger  # a subclass without state of its own: same object
 
     def _configure_multi_gpu(self) -> None:
         info = DistInfo.from_env()

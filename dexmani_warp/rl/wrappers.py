@@ -125,6 +125,10 @@ class MethodEnv(VecEnv):
             groups["guidance"] = pack_context(
                 e.joint_q, e.fingertip_pos, e.fingertip_jac, e.tactile, e.task_axis
             )
+        # finite by construction, as the task env's own groups (PPOCfg.check_for_nan is off: no host sync)
+        for k in ("z", "manip", "guidance"):
+            if k in groups:
+                groups[k] = torch.nan_to_num(groups[k], 0.0, 1e4, -1e4)
         return TensorDict(groups, batch_size=[self.num_envs], device=self.device)
 
     def get_observations(self) -> TensorDict:

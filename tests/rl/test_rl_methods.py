@@ -80,3 +80,14 @@ def test_encode_every_refreshes_z_on_schedule(allegro_model):
     assert torch.equal(zs[0], z0) and torch.equal(zs[1], z0)  # held between passes
     with pytest.raises(ValueError, match="encode_every"):
         build_method("dexmani", env, prior, MethodConfig(ppo=SMALL, encode_every=0))
+
+
+def test_wrapper_groups_are_finite_without_rsl_rl_nan_check(allegro_model):
+    """rsl_rl's per-step NaN check (a host sync per group) is off; the wrapper's groups stay finite."""
+    env = FakeRotationEnv(allegro_model)
+    wenv, cfg = build_method("dexmani", env, tiny_frozen_prior("dexmani"), MethodConfig(ppo=SMALL))
+    assert cfg["check_for_nan"] is False
+    env.m_t = torch.full_like(env.m_t, float("nan"))  # as if a world's kinematics had blown up
+    obs = wenv._observe(torch.zeros(env.num_envs, dtype=torch.bool))
+    assert torch.isfinite(obs["manip"]).all() and torch.isfinite(obs["guidance"]).all()
+    assert torch.isfinite(obs["z"]).all()
