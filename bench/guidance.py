@@ -19,7 +19,7 @@ import dataclasses
 import time
 
 import torch
-from timing import PartTimer, median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
+from timing import PartTimer, host_syncs, median_ms  # bench/timing.py (on sys.path when run as a script)
 
 
 def _timer(device: torch.device):
@@ -194,6 +194,13 @@ def bench_iteration(args, device) -> None:
         calls = {k: v[1] / n for k, v in parts.totals().items()}
         ud = tot["update"]
         parts.unwrap()  # the task env is shared by the next run
+
+        def rollout_step(runner=runner, wenv=wenv):  # what learn() does per control step, bar the logger
+            with torch.inference_mode():
+                obs, rew, dones, extras = wenv.step(runner.alg.act(wenv.get_observations()))
+                runner.alg.process_env_step(obs, rew, dones, extras)
+
+        syncs = host_syncs(rollout_step, device)
         del runner, wenv
         if method == "ppo":  # printed as each run ends (a time limit keeps what finished)
             tp = td
@@ -201,7 +208,7 @@ def bench_iteration(args, device) -> None:
                 f"  PPO      {td:8.3f} s / iteration  (rollout {td - ud:.3f} s, update {ud:.3f} s)",
                 flush=True,
             )
-            _print_rollout_split(td - ud, tot, calls)
+            _print_rollout_split(td - ud, tot, calls, syncs)
             continue
         enc = f"encoder every {every}{', torch.compile' if compiled else ''}"
         tg = tot.get("guidance", 0.0)
@@ -210,10 +217,10 @@ def bench_iteration(args, device) -> None:
             f"update {ud:.3f} s; guidance {tg:.3f} s = {100 * tg / td:.1f} %)",
             flush=True,
         )
-        _print_rollout_split(td - ud, tot, calls)
+        _print_rollout_split(td - ud, tot, calls, syncs)
 
 
-def _print_rollout_split(rollout: float, tot: dict, calls: dict) -> None:
+def _print_rollout_split(rollout: float, tot: dict, calls: dict, syncs: list[str] | None) -> None:
     """Rollout parts per iteration [s] (GPU time between CUDA events); 'rest' = rollout minus the parts."""
     vision = tot.get("vision", 0.0)
     rows = [("task env.step", tot["task env.step"])]
@@ -231,6 +238,8 @@ def _print_rollout_split(rollout: float, tot: dict, calls: dict) -> None:
         key = name.strip()
         c = f" ({calls[key]:.0f} calls)" if key in calls else ""
         print(f"      {name:28s} {sec:7.3f} s{c}", flush=True)
+    if syncs is not None:  # CUDA only
+        print(f"      host syncs in one rollout step (torch): {len(syncs)} {syncs[:3]}", flush=True)
 
 
 def main(argv=None) -> None:

@@ -22,11 +22,10 @@ import contextlib
 import itertools
 import statistics
 import time
-import warnings
 
 import numpy as np
 import torch
-from timing import median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
+from timing import host_syncs, median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
 
 
 def _graph(fn, device):
@@ -124,18 +123,8 @@ def main(argv=None) -> None:
         t = time.perf_counter()
         env.step(act())
         host.append(1e3 * (time.perf_counter() - t))
-    if device.type == "cuda":
-        torch.cuda.synchronize()
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
-            torch.cuda.set_sync_debug_mode("warn")
-            env.step(act())
-            torch.cuda.set_sync_debug_mode("default")
-        syncs = [
-            str(c.message).splitlines()[0]
-            for c in caught
-            if "synchroniz" in str(c.message).lower() and "prototype" not in str(c.message)
-        ]
+    syncs = host_syncs(lambda: env.step(act()), device)
+    if syncs is not None:
         print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
     print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, no sync)")
     niter, pairs = [], []  # over 5 more steps: narrow-phase work and what each world's solver needed

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import statistics
 import time
+import warnings
 
 import torch
 
@@ -24,6 +25,31 @@ def median_ms(fn, device: torch.device, steps: int) -> float:
             fn()
             out.append(1e3 * (time.perf_counter() - t))
     return statistics.median(out)
+
+
+def host_syncs(fn, device: torch.device) -> list[str] | None:
+    """Run ``fn()`` once; on CUDA return torch's host synchronisations inside it (first line of each
+    warning), elsewhere None.
+
+    Uses ``torch.cuda.set_sync_debug_mode("warn")``: it sees torch ops (``.item()``, ``nonzero``, boolean
+    indexing, copies to the host), not Warp's (``array.numpy()``).
+    """
+    if device.type != "cuda":
+        fn()
+        return None
+    torch.cuda.synchronize()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        torch.cuda.set_sync_debug_mode("warn")
+        try:
+            fn()
+        finally:
+            torch.cuda.set_sync_debug_mode("default")
+    return [
+        str(c.message).splitlines()[0]
+        for c in caught
+        if "synchroniz" in str(c.message).lower() and "prototype" not in str(c.message)
+    ]
 
 
 class PartTimer:
