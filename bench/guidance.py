@@ -107,8 +107,10 @@ def bench_guidance(args, device, run) -> None:
 
 
 def bench_vision(args, device, run) -> None:
+    import warp as wp
     from dexmani_warp.tasks import make_env
 
+    from dexmani_warp.interop import warp_stream
     from dexmani_warp.rl.vision import CameraConfig, RobotCamera
 
     prior, src = _prior(args.prior, "dexmani", device)
@@ -123,6 +125,12 @@ def bench_vision(args, device, run) -> None:
     print(f"vision    task={args.task} hand={args.hand} envs={N} image={S}px history={H} prior={src}")
     print(f"  {'render (SensorCamera + DR)':42s} {run(cam.render, args.steps):8.3f} ms / control step")
     print(f"  {'  of which raytrace (refit + SensorCamera)':42s} {run(cam.raytrace, args.steps):8.3f} ms")
+
+    def refit():  # on torch's stream, as in raytrace(), so the CUDA events time it
+        with wp.ScopedStream(warp_stream(device)):
+            env.model.bvh_refit_shapes(env.state)
+
+    print(f"  {'    of which the BVH refit':42s} {run(refit, args.steps):8.3f} ms")
     print(f"  {'  of which shading + DR (Warp kernel)':42s} {run(cam.shade, args.steps):8.3f} ms")
     fused = cam.cfg
     cam.cfg = dataclasses.replace(fused, shading="torch")
