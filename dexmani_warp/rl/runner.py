@@ -110,7 +110,7 @@ class DexOnPolicyRunner(OnPolicyRunner):
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         super().__init__(env, train_cfg, log_dir=log_dir, device=device)
-        self.logger.__class__ = SyncFreeLogger  # a subclass without state of its own: same object
+        self.logger.__class__ = SyncFreeLogger  # same object; its one extra attribute is made lazily
 
     def _configure_multi_gpu(self) -> None:
         info = DistInfo.from_env()
