@@ -16,7 +16,8 @@
 #                                                    collide_every=2, with 5 line-search iterations too); then
 #                                                    the dt check at scale for the same settings
 #   OUT=$OUT bash scripts/gpu/session_e.sh solver2   (next session) the dt check at scale for the iteration caps
-#                                                    (cut from solver), then throughput with caps of 3 and 4
+#                                                    (cut from solver), then throughput with caps of 3 and 4 and
+#                                                    with a 3 mm contact gap
 # Benchmarks run alone on the GPU; only the two trainings share it (with each other).
 set -uo pipefail
 OUT=${OUT:-runs/gpu}; LOG=runs/gpu_e; mkdir -p "$OUT" "$LOG"
@@ -92,13 +93,18 @@ solver2)
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
   [ "$(left)" -gt 60 ] && timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 \
     --dts 240 --ref 960 --variants iterations=5 iterations=5,collide_every=2 iterations=3 \
-    iterations=4,collide_every=2 2>&1 | tee "$LOG/dt_accuracy_solver.txt" | grep -v "^Module"
+    iterations=4,collide_every=2 contact_gap=0.003,iterations=5 contact_gap=0.003,iterations=5,collide_every=2 \
+    2>&1 | tee "$LOG/dt_accuracy_solver.txt" | grep -v "^Module"
   pack
   throughput it3 iterations=3
   pack
   throughput it4_collide2 iterations=4 collide_every=2
   pack
   throughput it3_collide2 iterations=3 collide_every=2
+  pack
+  throughput gap3_it5 contact_gap=0.003 iterations=5
+  pack
+  throughput gap3_it5_collide2 contact_gap=0.003 iterations=5 collide_every=2
   pack
   ;;
 _trainings) trainings ;;
