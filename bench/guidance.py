@@ -165,22 +165,25 @@ def bench_iteration(args, device) -> None:
     env = make_env(
         args.task, args.hand, num_envs=args.iter_envs, device=str(device), sim=sim_cfg_from_strings(args.sim)
     )
-    runs = [("ppo", 1, False), ("dexmani", 1, False)]
+    runs = [("ppo", 1, False, False), ("dexmani", 1, False, False)]  # method, z every, compiled, NaN check
     if args.encode_every > 1:
-        runs.append(("dexmani", args.encode_every, False))
+        runs.append(("dexmani", args.encode_every, False, False))
     if args.compile_encoder:
-        runs.append(("dexmani", args.encode_every, True))
+        runs.append(("dexmani", args.encode_every, True, False))
+    if args.nan_check:  # the last two again with rsl_rl's per-step NaN check (host syncs) on
+        runs += [("ppo", 1, False, True), runs[-1][:3] + (True,)]
     print(
         f"iteration task={args.task} hand={args.hand} envs={args.iter_envs} PPO preset={args.preset} "
         f"steps/iter={ppo_preset(args.preset).num_steps_per_env} SimCfg overrides={args.sim or 'none'}"
     )
-    tp = None
-    for method, every, compiled in runs:
+    tp = {}  # PPO's s / iteration, per NaN-check setting
+    for method, every, compiled, nan_check in runs:
         mcfg = MethodConfig(ppo=ppo_preset(args.preset), encode_every=every)
         prior = None if method == "ppo" else _prior(args.prior, "dexmani", device)[0]
         if compiled:
             prior.compile_encoder()
         wenv, cfg = build_method(method, env, prior, mcfg)
+        cfg["check_for_nan"] = nan_check
         runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
         parts = PartTimer(device)  # CUDA events on the stream: no host syncs added to the rollout
         parts.wrap(runner.alg, "update", "update")
@@ -210,18 +213,19 @@ def bench_iteration(args, device) -> None:
 
         syncs = host_syncs(rollout_step, device)
         del runner, wenv
+        nan = "; rsl_rl NaN check on" if nan_check else ""
         if method == "ppo":  # printed as each run ends (a time limit keeps what finished)
-            tp = td
+            tp[nan_check] = td
             print(
-                f"  PPO      {td:8.3f} s / iteration  (rollout {td - ud:.3f} s, update {ud:.3f} s)",
+                f"  PPO      {td:8.3f} s / iteration  (rollout {td - ud:.3f} s, update {ud:.3f} s{nan})",
                 flush=True,
             )
             _print_rollout_split(td - ud, tot, calls, syncs)
             continue
-        enc = f"encoder every {every}{', torch.compile' if compiled else ''}"
-        tg = tot.get("guidance", 0.0)
+        enc = f"encoder every {every}{', torch.compile' if compiled else ''}{nan}"
+        tg, ratio = tot.get("guidance", 0.0), td / tp[nan_check]
         print(
-            f"  DexMani  {td:8.3f} s / iteration  ({td / tp:.2f}x PPO; {enc}; rollout {td - ud:.3f} s, "
+            f"  DexMani  {td:8.3f} s / iteration  ({ratio:.2f}x PPO; {enc}; rollout {td - ud:.3f} s, "
             f"update {ud:.3f} s; guidance {tg:.3f} s = {100 * tg / td:.1f} %)",
             flush=True,
         )
@@ -270,6 +274,11 @@ def main(argv=None) -> None:
     )
     ap.add_argument("--iterations", type=int, default=0, help="PPO vs DexMani rsl_rl iterations (0 = skip)")
     ap.add_argument("--iter-envs", type=int, default=8192, help="envs for the iteration benchmark")
+    ap.add_argument(
+        "--nan-check",
+        action="store_true",
+        help="also time PPO and the last DexMani run with rsl_rl's per-step NaN check on (host syncs)",
+    )
     ap.add_argument(
         "--encode-every", type=int, default=4, help="also time DexMani with z every N steps (1 = skip)"
     )

@@ -54,6 +54,7 @@ def test_guidance_bench_vision_and_iteration_parts(capsys):
     _load("guidance").main(
         ["--device", "cpu", "--envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
         + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
+        + ["--nan-check"]
     )
     out = capsys.readouterr().out
     for part in ("whole guidance step", "of which raytrace", "shading + DR (Warp kernel)", "as torch ops"):
@@ -61,9 +62,10 @@ def test_guidance_bench_vision_and_iteration_parts(capsys):
     assert "encoder z = F(rgb, tactile)" in out and "collide_every=2" in out
     assert "render_order=view" in out and "render_order=tiled" in out
     rows = [line for line in out.splitlines() if line.lstrip().startswith(("PPO ", "DexMani "))]
-    assert len(rows) == 3 and "encoder every 2" in rows[-1] and "update" in rows[-1]
+    assert len(rows) == 5 and "encoder every 2" in rows[2] and "update" in rows[2]
+    assert "NaN check on" in rows[3] and "NaN check on" in rows[4] and "NaN" not in rows[2]
     # the rollout split under each run: z every 2 steps -> half as many encoder calls as renders
-    split = out.split(rows[-1])[1]
+    split = out.split(rows[2])[1]
     renders = int(split.split("render")[1].split("(")[1].split()[0])
     encodes = int(split.split("encoder")[1].split("(")[1].split()[0])
     assert renders == 2 * encodes > 0 and "rest (policy, storage, obs)" in split

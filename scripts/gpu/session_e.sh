@@ -52,7 +52,8 @@ case "${1:-vision}" in
 vision)
   nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader | tee "$LOG/gpu.txt"
   timeout $(($(left) - 150)) python bench/guidance.py --envs 8192 --vision-envs 8192 --steps 10 \
-    --compile-encoder --iterations 2 --iter-envs 8192 --encode-every 4 2>&1 | tee "$LOG/bench_guidance.txt" | quiet
+    --compile-encoder --iterations 2 --iter-envs 8192 --encode-every 4 --nan-check 2>&1 \
+    | tee "$LOG/bench_guidance.txt" | quiet
   pack
   throughput defaults  # >= 150 s are kept for it
   pack
