@@ -201,8 +201,9 @@ def bench_iteration(args, device) -> None:
             torch.cuda.synchronize()
         n = args.iterations
         td = (time.perf_counter() - t) / n
-        tot = {k: v[0] / 1e3 / n for k, v in parts.totals().items()}  # s per iteration
-        calls = {k: v[1] / n for k, v in parts.totals().items()}
+        totals = parts.totals()  # label -> (ms, calls) over the timed iterations
+        tot = {k: ms / 1e3 / n for k, (ms, _) in totals.items()}  # s per iteration
+        calls = {k: c / n for k, (_, c) in totals.items()}
         ud = tot["update"]
         parts.unwrap()  # the task env is shared by the next run
 
