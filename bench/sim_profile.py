@@ -11,8 +11,8 @@ then the torch side of ``env.step`` (tactile + m_t, rewards and resets, observat
 is captured into its own graph and replayed, so launch overhead is excluded as it is in the env's graph.
 It also prints the contacts and constraint rows per world (mean / max over worlds, against ``nconmax`` /
 ``njmax``), the broad-phase pairs handed to the narrow phase, the solver iterations each world needed, the
-host time to issue one ``env.step`` (far below the step's time: Python is not the bottleneck) and the host
-synchronisations inside one step (torch's sync debug mode).
+host time to issue one ``env.step`` from an idle GPU queue (set against its GPU time, it says whether Python is
+the bottleneck) and the host synchronisations inside one step (torch's sync debug mode).
 """
 
 from __future__ import annotations
@@ -119,14 +119,16 @@ def main(argv=None) -> None:
             f"contact buffer {env._contacts.rigid_contact_max} slots"
         )
     host = []
-    for _ in range(a.steps):
+    for _ in range(a.steps):  # from an idle queue: in a loop the launch queue fills and issue time = GPU time
+        if device.type == "cuda":
+            torch.cuda.synchronize()
         t = time.perf_counter()
         env.step(act())
         host.append(1e3 * (time.perf_counter() - t))
     syncs = host_syncs(lambda: env.step(act()), device)
     if syncs is not None:
         print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
-    print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, no sync)")
+    print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, from an idle GPU queue)")
     niter, pairs = [], []  # over 5 more steps: narrow-phase work and what each world's solver needed
     for _ in range(5):
         env.step(act())
@@ -153,25 +155,39 @@ def main(argv=None) -> None:
 
 def trace(env, act, device, path: str, steps: int = 3) -> None:
     """GPU kernels of ``steps`` env.steps by total time (CUDA graph replays included), Chrome trace at
-    ``path``; ``act()`` gives the next actions [N, D].
+    ``path``; ``act()`` gives the next actions [N, D]. Also the kernel count and the summed kernel time per
+    step against the step's wall time (a GPU that idles between many small kernels shows as a gap).
 
     Kernels inside a conditional graph node (MuJoCo-Warp's solver loop) may not all appear in the trace; the
-    gap before the loop body is their time.
+    gap before the loop body is their time. ``--sim solver_loop=unrolled`` makes every solver pass a plain
+    graph node, so all of them appear.
     """
     from torch.profiler import ProfilerActivity, profile
 
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if device.type == "cuda" else [])
     with profile(activities=acts) as prof:
+        if device.type == "cuda":
+            torch.cuda.synchronize()
+        t = time.perf_counter()
         for _ in range(steps):
             env.step(act())
         if device.type == "cuda":
             torch.cuda.synchronize()
+        wall = 1e3 * (time.perf_counter() - t) / steps
     key = "self_device_time_total" if device.type == "cuda" else "self_cpu_time_total"
+    avg = prof.key_averages()
+    if device.type == "cuda":
+        kernels = [e for e in avg if e.self_device_time_total > 0]
+        busy = sum(e.self_device_time_total for e in kernels) / 1e3 / steps
+        count = sum(e.count for e in kernels) / steps
+        print(
+            f"per env.step: {count:.0f} GPU kernels / copies, {busy:.2f} ms of kernel time, {wall:.2f} ms wall "
+            f"(profiled), mean {1e3 * busy / max(count, 1):.1f} us per kernel"
+        )
     print(f"top kernels / ops over {steps} env.steps (sorted by {key}):")
-    print(prof.key_averages().table(sort_by=key, row_limit=30, max_name_column_width=70))
+    print(avg.table(sort_by=key, row_limit=45, max_name_column_width=100))
     prof.export_chrome_trace(path)
     print(f"chrome trace: {path}")
-
 
 if __name__ == "__main__":
     main()

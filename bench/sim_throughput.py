@@ -5,16 +5,19 @@
     python bench/sim_throughput.py --hands leap --tasks cap rotate --sizes 8192 --out bench.json
     python bench/sim_throughput.py --hands allegro shadow --tasks --sizes 8192   # hands on cap only
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --sim dt=1/120 njmax=64
+    python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --variants "" tolerance=1e-6 \
+        iterations=5,collide_every=2        # one row per SimCfg override set, all in one process
 
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
 too, as in ``env.step``), physics env-steps/s,
-build seconds and the number of exploded worlds. ``--out`` appends the rows to a JSON list (atomic write).
+build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list (atomic write).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import time
@@ -91,6 +94,13 @@ def main(argv=None) -> None:
     p.add_argument(
         "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)"
     )
+    p.add_argument(
+        "--variants",
+        nargs="*",
+        default=[""],
+        metavar="F=V[,F=V]",
+        help="override sets, one row each on top of --sim ('' = --sim alone); one process builds them in turn",
+    )
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -115,24 +125,26 @@ def main(argv=None) -> None:
     combos = [(h, "cap") for h in hands] + [("leap", t) for t in tasks if t != "cap" or "leap" not in hands]
     print(
         "| hand | task | N | control env-steps/s | physics-only control/s | physics env-steps/s "
-        "| ms/step | build s |"
+        "| ms/step | build s | settings |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     rows = []
     for hand, task in combos:
         for n in sizes:
-            r = measure(task, hand, n, device, steps, warm, tuple(a.sim))
-            rows.append({**r, "device": name})
-            print(
-                f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
-                f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
-                f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} |",
-                flush=True,
-            )
-    if a.out:
-        old = json.load(open(a.out)) if os.path.exists(a.out) else []
-        atomic_write_json(a.out, old + rows, indent=1)
-
+            for variant in a.variants:
+                sim = tuple(a.sim) + tuple(v for v in variant.split(",") if v)
+                r = measure(task, hand, n, device, steps, warm, sim)
+                gc.collect()  # the previous env's Warp arrays go back to the pool before the next build
+                rows.append({**r, "device": name})
+                print(
+                    f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
+                    f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
+                    f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} | {' '.join(sim) or 'defaults'} |",
+                    flush=True,
+                )
+                if a.out:  # after every row: a run cut short keeps what it measured
+                    old = json.load(open(a.out)) if os.path.exists(a.out) else []
+                    atomic_write_json(a.out, old + [rows[-1]], indent=1)
 
 if __name__ == "__main__":
     main()

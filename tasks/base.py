@@ -397,7 +397,7 @@ def _quiet_linesearch(solver) -> None:
 
 def make_solver(model: newton.Model, sim) -> newton.solvers.SolverMuJoCo:
     """SolverMuJoCo (mujoco_warp, Newton's collision pipeline) with the settings of ``sim`` (a ``SimCfg``)."""
-    return newton.solvers.SolverMuJoCo(
+    solver = newton.solvers.SolverMuJoCo(
         model,
         use_mujoco_contacts=False,
         solver="newton",
@@ -406,9 +406,14 @@ def make_solver(model: newton.Model, sim) -> newton.solvers.SolverMuJoCo:
         impratio=sim.impratio,
         iterations=sim.iterations,
         ls_iterations=sim.ls_iterations,
+        tolerance=sim.tolerance,
+        ls_tolerance=sim.ls_tolerance,
         njmax=sim.njmax,
         nconmax=sim.nconmax,
     )
+    if sim.solver_loop == "unrolled":  # read by mujoco_warp's solve() each time it is launched or captured
+        solver.mjw_model.opt.graph_conditional = False
+    return solver
 
 
 def make_collision_pipeline(model: newton.Model, solver, sim) -> newton.CollisionPipeline:

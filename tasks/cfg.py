@@ -14,6 +14,13 @@ class SimCfg:
     control_hz: float = 20.0  # policy rate [Hz]
     iterations: int = 10  # MuJoCo solver iterations (cap; p99 of what a world needs is 9: docs/tasks.md)
     ls_iterations: int = 10  # MuJoCo line-search iterations
+    # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; MuJoCo's
+    # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (what ran so far); docs/tasks.md measures looser ones
+    tolerance: float = 1e-6
+    ls_tolerance: float = 0.01  # MuJoCo line-search tolerance (its default)
+    # "conditional": the solver loop is a CUDA-graph while node that stops when every world has converged;
+    # "unrolled": always ``iterations`` passes (converged worlds return early), every kernel a graph node
+    solver_loop: str = "conditional"
     cone: str = "elliptic"
     impratio: float = 10.0
     integrator: str = "implicitfast"
@@ -36,8 +43,16 @@ class SimCfg:
             raise ValueError(
                 f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}"
             )
+        if self.solver_loop not in ("conditional", "unrolled"):
+            raise ValueError(
+                f"SimCfg.solver_loop: expected conditional | unrolled, got {self.solver_loop!r}"
+            )
         if int(self.collide_every) != self.collide_every or self.collide_every < 1:
             raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
+        if not (self.tolerance > 0 and self.ls_tolerance > 0):
+            raise ValueError(
+                f"SimCfg.tolerance / ls_tolerance: expected > 0, got {self.tolerance} / {self.ls_tolerance}"
+            )
         if self.rigid_contact_max < -1:
             raise ValueError(
                 f"SimCfg.rigid_contact_max: expected -1, 0 or a capacity, got {self.rigid_contact_max}"

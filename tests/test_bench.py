@@ -40,6 +40,16 @@ def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
         mod.main(["--quick", "--steps", "1", "--sim", "njmax=lots"])
 
 
+def test_sim_throughput_variants_one_row_each(capsys, tmp_path):
+    out_json = tmp_path / "rows.json"
+    args = ["--quick", "--steps", "1", "--sim", "iterations=8", "--out", str(out_json)]
+    _load("sim_throughput").main([*args, "--variants", "", "tolerance=1e-6,collide_every=2"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| leap | cap | 2 |")]
+    assert len(rows) == 2 and rows[1].endswith("| iterations=8 tolerance=1e-6 collide_every=2 |")
+    sims = [r["sim"] for r in json.loads(out_json.read_text())]
+    assert sims == [["iterations=8"], ["iterations=8", "tolerance=1e-6", "collide_every=2"]]
+
+
 def test_dt_accuracy_compares_variants_with_the_reference(capsys):
     args = ["--device", "cpu", "--num-envs", "2", "--steps", "4", "--dts", "240", "--ref", "480"]
     _load("dt_accuracy").main([*args, "--variants", "contact_gap=0.01,iterations=20"])

@@ -2,6 +2,8 @@
 
 import math
 
+import pytest
+
 import newton
 import torch
 
@@ -192,3 +194,30 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
         plain.step(a)
     err = (filtered.joint_q - plain.joint_q).abs().max()
     assert err < 1e-4, err
+
+
+def test_solver_settings_reach_mujoco_warp(env_factory):
+    """``SimCfg`` caps and tolerances are what MuJoCo-Warp runs with (the throughput levers of docs/tasks.md)."""
+    from dexmani_warp.tasks import SimCfg
+
+    sim = SimCfg(iterations=4, ls_iterations=6, tolerance=1e-5, ls_tolerance=0.05, solver_loop="unrolled")
+    opt = env_factory("cap", sim=sim).solver.mjw_model.opt
+    assert (opt.iterations, opt.ls_iterations, opt.graph_conditional) == (4, 6, False)
+    assert float(opt.tolerance.numpy()[0]) == pytest.approx(1e-5)
+    assert float(opt.ls_tolerance.numpy()[0]) == pytest.approx(0.05)
+    default = env_factory("cap").solver.mjw_model.opt
+    assert default.graph_conditional
+    assert float(default.tolerance.numpy()[0]) == pytest.approx(1e-6)  # what MuJoCo-Warp ran before
+
+
+def test_unrolled_solver_loop_gives_the_same_physics(env_factory):
+    """``solver_loop="unrolled"`` runs every iteration pass (converged worlds return early): same states."""
+    from dexmani_warp.tasks import SimCfg
+
+    qs = []
+    for loop in ("conditional", "unrolled"):
+        env = env_factory("cap", seed=4, sim=SimCfg(iterations=6, solver_loop=loop))
+        for _ in range(3):
+            env.step(torch.full((2, env.num_actions), 0.4))
+        qs.append(env.joint_q.clone())
+    assert torch.allclose(qs[0], qs[1], atol=1e-6)

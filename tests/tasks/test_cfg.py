@@ -62,6 +62,8 @@ def test_sim_overrides_from_the_command_line():
         (["use_graph=maybe"], "SimCfg.use_graph"),
         (["broad_phase=bvh"], "SimCfg.broad_phase"),
         (["collide_every=0"], "SimCfg.collide_every"),
+        (["solver_loop=while"], "SimCfg.solver_loop"),
+        (["tolerance=0"], "SimCfg.tolerance"),
         (["dt"], "field=value"),
     ]:
         with pytest.raises(ValueError, match=msg):
