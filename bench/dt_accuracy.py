@@ -10,7 +10,8 @@ reports the cap angle error (median and 90th percentile |θ - θ_ref| over world
 normal-force error (RMS over time, worlds and fingers, and the reference's RMS force for scale), the
 agreement of the binary contacts (0.01 N), and the control rate on this device. Each ``--variants`` entry
 (comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
-reference.
+reference. ``--ref-sim`` sets the reference's (and the dt rows') own settings, for the dt check of another
+contact model against itself.
 """
 
 from __future__ import annotations
@@ -64,6 +65,13 @@ def main(argv=None) -> None:
     p.add_argument("--dts", type=float, nargs="+", default=[120, 240, 480], help="physics rates [Hz] to test")
     p.add_argument("--ref", type=float, default=960, help="reference physics rate [Hz]")
     p.add_argument("--variants", nargs="*", default=[], metavar="F=V[,F=V]", help="SimCfg override sets")
+    p.add_argument(
+        "--ref-sim",
+        default="",
+        metavar="F=V[,F=V]",
+        help="SimCfg overrides of the reference and of the --dts rows (e.g. cone=pyramidal,impratio=1): "
+        "the dt check of another contact model against itself",
+    )
     p.add_argument("--quick", action="store_true", help="N=4, 30 steps, dts 120 240 vs 480 (CPU)")
     p.add_argument("--device", default=None)
     a = p.parse_args(argv)
@@ -85,11 +93,18 @@ def main(argv=None) -> None:
     print(
         f"device: {name} | {a.task} on {a.hand}, N={a.num_envs}, {a.steps} control steps, ref dt=1/{a.ref:g}"
     )
-    from dexmani_warp.tasks.cfg import SimCfg, sim_cfg_from_strings
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
-    ref = rollout(a.task, a.hand, a.num_envs, device, SimCfg(dt=1.0 / a.ref), actions)
+    base = [v for v in a.ref_sim.split(",") if v]
+    if base:
+        print(f"reference and dt rows with {','.join(base)}")
+
+    def at_rate(hz: float) -> SimCfg:
+        return sim_cfg_from_strings(base + [f"dt={1.0 / hz!r}"])
+
+    ref = rollout(a.task, a.hand, a.num_envs, device, at_rate(a.ref), actions)
     f_ref = ref["force"]
-    rows = [(f"1/{hz:g}", SimCfg(dt=1.0 / hz)) for hz in a.dts]
+    rows = [(f"1/{hz:g}", at_rate(hz)) for hz in a.dts]
     rows += [(v, sim_cfg_from_strings(v.split(","))) for v in a.variants]
     print(
         "| dt / settings | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] "

@@ -10,7 +10,8 @@
 #                                                         V (comma-separated SimCfg fields; "" = defaults), one
 #                                                         process
 #   OUT=$OUT bash scripts/gpu/session_g.sh accuracy V ... the dt check at scale (256 worlds, 100 steps, against
-#                                                         1/960) for the override sets V
+#                                                         1/960) for the override sets V; REF_SIM=F=V,... gives
+#                                                         the reference (and the 1/240 row) its own settings
 #   OUT=$OUT bash scripts/gpu/session_g.sh train SIM ...  PPO on LEAP + cap with --sim SIM (resumes when a
 #                                                         checkpoint exists; ITERS, MINUTES), packs its curve
 # Every phase packs $LOG into $OUT/logs.tgz when it ends.
@@ -48,7 +49,7 @@ sweep)
 accuracy)
   n=$(ls "$LOG"/accuracy_*.txt 2>/dev/null | wc -l)
   timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 --dts 240 --ref 960 \
-    --variants "$@" 2>&1 | tee "$LOG/accuracy_$n.txt" | grep "^|\|^device"
+    --ref-sim "${REF_SIM:-}" --variants "$@" 2>&1 | tee "$LOG/accuracy_$n.txt" | grep "^|\|^device\|^reference"
   pack
   ;;
 train)
