@@ -10,8 +10,9 @@ reports the cap angle error (median and 90th percentile |θ - θ_ref| over world
 normal-force error (RMS over time, worlds and fingers, and the reference's RMS force for scale), the
 agreement of the binary contacts (0.01 N), and the control rate on this device. Each ``--variants`` entry
 (comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
-reference. ``--ref-sim`` sets the reference's (and the dt rows') own settings, for the dt check of another
-contact model against itself.
+reference. The reference collides on every substep; ``--ref-sim`` sets its (and the dt rows') other settings,
+for the dt check of another contact model against itself (``--ref-sim cone=elliptic,impratio=10,njmax=200``
+is the check of the settings before session G).
 """
 
 from __future__ import annotations
@@ -99,10 +100,13 @@ def main(argv=None) -> None:
     if base:
         print(f"reference and dt rows with {','.join(base)}")
 
-    def at_rate(hz: float) -> SimCfg:
-        return sim_cfg_from_strings(base + [f"dt={1.0 / hz!r}"])
+    def at_rate(hz: float, extra: tuple = ()):
+        return sim_cfg_from_strings([*extra, *base, f"dt={1.0 / hz!r}"])
 
-    ref = rollout(a.task, a.hand, a.num_envs, device, at_rate(a.ref), actions)
+    # the reference collides on every substep (unless --ref-sim says otherwise); the dt rows keep the default
+    ref_cfg = at_rate(a.ref, ("collide_every=1",))
+    print(f"reference: {ref_cfg}")
+    ref = rollout(a.task, a.hand, a.num_envs, device, ref_cfg, actions)
     f_ref = ref["force"]
     rows = [(f"1/{hz:g}", at_rate(hz)) for hz in a.dts]
     rows += [(v, sim_cfg_from_strings(v.split(","))) for v in a.variants]

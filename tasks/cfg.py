@@ -12,7 +12,7 @@ class SimCfg:
 
     dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps per 20 Hz control step
     control_hz: float = 20.0  # policy rate [Hz]
-    iterations: int = 10  # MuJoCo solver iterations (cap; p99 of what a world needs is 9: docs/tasks.md)
+    iterations: int = 10  # MuJoCo solver iterations (a cap: docs/tasks.md "Solver iteration cap")
     ls_iterations: int = 10  # MuJoCo line-search iterations
     # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; MuJoCo's
     # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (what ran so far); docs/tasks.md measures looser ones
@@ -21,15 +21,19 @@ class SimCfg:
     # "conditional": the solver loop is a CUDA-graph while node that stops when every world has converged;
     # "unrolled": always ``iterations`` passes (converged worlds return early), every kernel a graph node
     solver_loop: str = "conditional"
-    cone: str = "elliptic"
-    impratio: float = 10.0
+    # friction cone: "pyramidal" (MuJoCo's default; 4 rows per contact, incremental Newton solver) with
+    # MuJoCo's impratio 1 is 1.8x faster at 8192 worlds than "elliptic" and as accurate against its own
+    # finer dt; impratio > 1 suits only the elliptic cone (with pyramidal it gave kN force spikes).
+    # Until session G the defaults were elliptic, impratio 10, njmax 200, collide_every 1: docs/tasks.md
+    cone: str = "pyramidal"
+    impratio: float = 1.0
     integrator: str = "implicitfast"
-    njmax: int = 200  # constraint rows per world
+    njmax: int = 300  # constraint rows per world (pyramidal: up to ~200 seen at 8192 worlds)
     nconmax: int = 100  # contact points per world
     contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
-    collide_every: int = 1
+    collide_every: int = 2
     friction: float = 1.0  # shape friction coefficient of hand and object
     filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
