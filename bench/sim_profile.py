@@ -11,8 +11,8 @@ then the torch side of ``env.step`` (tactile + m_t, rewards and resets, observat
 is captured into its own graph and replayed, so launch overhead is excluded as it is in the env's graph.
 It also prints the contacts and constraint rows per world (mean / max over worlds, against ``nconmax`` /
 ``njmax``), the broad-phase pairs handed to the narrow phase, the solver iterations each world needed, the
-host time to issue one ``env.step`` from an idle GPU queue (set against its GPU time, it says whether Python is
-the bottleneck) and the host synchronisations inside one step (torch's sync debug mode).
+host time to issue one ``env.step`` from an idle GPU queue (set against its GPU time, it says whether Python
+is the bottleneck) and the host synchronisations inside one step (torch's sync debug mode).
 """
 
 from __future__ import annotations
@@ -128,7 +128,9 @@ def main(argv=None) -> None:
     syncs = host_syncs(lambda: env.step(act()), device)
     if syncs is not None:
         print(f"host syncs in one env.step (torch): {len(syncs)} {syncs[:3]}")
-    print(f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, from an idle GPU queue)")
+    print(
+        f"host time to issue one env.step: {statistics.median(host):.2f} ms (median, from an idle GPU queue)"
+    )
     niter, pairs = [], []  # over 5 more steps: narrow-phase work and what each world's solver needed
     for _ in range(5):
         env.step(act())
@@ -181,13 +183,15 @@ def trace(env, act, device, path: str, steps: int = 3) -> None:
         busy = sum(e.self_device_time_total for e in kernels) / 1e3 / steps
         count = sum(e.count for e in kernels) / steps
         print(
-            f"per env.step: {count:.0f} GPU kernels / copies, {busy:.2f} ms of kernel time, {wall:.2f} ms wall "
+            f"per env.step: {count:.0f} GPU kernels / copies, {busy:.2f} ms of kernel time, "
+            f"{wall:.2f} ms wall "
             f"(profiled), mean {1e3 * busy / max(count, 1):.1f} us per kernel"
         )
     print(f"top kernels / ops over {steps} env.steps (sorted by {key}):")
     print(avg.table(sort_by=key, row_limit=45, max_name_column_width=100))
     prof.export_chrome_trace(path)
     print(f"chrome trace: {path}")
+
 
 if __name__ == "__main__":
     main()

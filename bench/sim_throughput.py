@@ -11,7 +11,8 @@
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
 too, as in ``env.step``), physics env-steps/s,
-build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list (atomic write).
+build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list
+(atomic write).
 """
 
 from __future__ import annotations
@@ -99,7 +100,7 @@ def main(argv=None) -> None:
         nargs="*",
         default=[""],
         metavar="F=V[,F=V]",
-        help="override sets, one row each on top of --sim ('' = --sim alone); one process builds them in turn",
+        help="override sets, one row each on top of --sim ('' = --sim alone), built in turn by one process",
     )
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
     a = p.parse_args(argv)
@@ -145,6 +146,7 @@ def main(argv=None) -> None:
                 if a.out:  # after every row: a run cut short keeps what it measured
                     old = json.load(open(a.out)) if os.path.exists(a.out) else []
                     atomic_write_json(a.out, old + [rows[-1]], indent=1)
+
 
 if __name__ == "__main__":
     main()

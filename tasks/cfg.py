@@ -48,9 +48,7 @@ class SimCfg:
                 f"SimCfg.broad_phase: expected '' | nxn | sap | explicit, got {self.broad_phase!r}"
             )
         if self.solver_loop not in ("conditional", "unrolled"):
-            raise ValueError(
-                f"SimCfg.solver_loop: expected conditional | unrolled, got {self.solver_loop!r}"
-            )
+            raise ValueError(f"SimCfg.solver_loop: expected conditional | unrolled, got {self.solver_loop!r}")
         if int(self.collide_every) != self.collide_every or self.collide_every < 1:
             raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
         if not (self.tolerance > 0 and self.ls_tolerance > 0):

@@ -79,3 +79,31 @@ def test_guidance_bench_vision_and_iteration_parts(capsys):
     renders = int(split.split("render")[1].split("(")[1].split()[0])
     encodes = int(split.split("encoder")[1].split("(")[1].split()[0])
     assert renders == 2 * encodes > 0 and "rest (policy, storage, obs)" in split
+
+
+def test_trace_summary_sums_kernels_into_parts(capsys, tmp_path):
+    import gzip
+
+    gjk = "create_narrow_phase_kernels_gjk_mpr_split__locals__narrow_phase_gjk_x"
+    jtcj = "_update_gradient_JTCJ_dense__locals__kernel_1_cuda_kernel_forward"
+    events = [
+        {"cat": "kernel", "name": gjk, "dur": 3000.0},
+        {"cat": "kernel", "name": jtcj, "dur": 1000.0},
+        {"cat": "kernel", "name": jtcj, "dur": 1000.0},
+        {"cat": "gpu_memset", "name": "memset32", "dur": 600.0},
+        {"cat": "cpu_op", "name": "aten::add", "dur": 9999.0},  # host events are not GPU time
+    ]
+    path = tmp_path / "trace.json.gz"
+    with gzip.open(path, "wt") as f:
+        json.dump({"traceEvents": events}, f)
+    mod = _load("trace_summary")
+    s = mod.summarize(mod.load(str(path)), steps=2)
+    assert s["kernels"] == 2 and s["busy_ms"] == pytest.approx(2.8)
+    assert s["parts"]["narrow phase (Newton)"] == pytest.approx(1.5)
+    assert s["parts"]["solver passes (MuJoCo-Warp)"] == pytest.approx(1.0)
+    assert s["top"][0][0] == "narrow_phase_gjk_x" and s["top"][1][2] == 1
+    mod.main([str(path), "--steps", "2"])
+    assert "| narrow phase (Newton) | 1.50 | 54% |" in capsys.readouterr().out
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(ValueError, match="bad.json"):
+        mod.load(str(tmp_path / "bad.json"))

@@ -2,9 +2,8 @@
 
 import math
 
-import pytest
-
 import newton
+import pytest
 import torch
 
 from dexmani_warp.quat import quat_mul
@@ -197,7 +196,7 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
 
 
 def test_solver_settings_reach_mujoco_warp(env_factory):
-    """``SimCfg`` caps and tolerances are what MuJoCo-Warp runs with (the throughput levers of docs/tasks.md)."""
+    """``SimCfg`` caps and tolerances are what MuJoCo-Warp runs with (throughput levers, docs/tasks.md)."""
     from dexmani_warp.tasks import SimCfg
 
     sim = SimCfg(iterations=4, ls_iterations=6, tolerance=1e-5, ls_tolerance=0.05, solver_loop="unrolled")
