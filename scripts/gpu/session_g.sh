@@ -9,6 +9,7 @@
 #   OUT=$OUT bash scripts/gpu/session_g.sh sweep V ...    LEAP + cap throughput at 8192, one row per override set
 #                                                         V (comma-separated SimCfg fields; "" = defaults), one
 #                                                         process
+#   OUT=$OUT bash scripts/gpu/session_g.sh grid           every hand on cap and every task on LEAP at 8192
 #   OUT=$OUT bash scripts/gpu/session_g.sh accuracy V ... the dt check at scale (256 worlds, 100 steps, against
 #                                                         1/960) for the override sets V; REF_SIM=F=V,... gives
 #                                                         the reference (and the 1/240 row) its own settings
@@ -46,6 +47,11 @@ sweep)
     --out "$LOG/sweep.json" --variants "$@" 2>&1 | tee "$LOG/sweep_$n.txt" | grep "^|\|^device"
   pack
   ;;
+grid)
+  timeout "$(left)" python bench/sim_throughput.py --sizes 8192 --steps 20 --out "$LOG/grid.json" 2>&1 \
+    | tee "$LOG/grid.txt" | grep "^|\|^device"
+  pack
+  ;;
 accuracy)
   n=$(ls "$LOG"/accuracy_*.txt 2>/dev/null | wc -l)
   timeout "$(left)" python bench/dt_accuracy.py --num-envs 256 --steps 100 --dts 240 --ref 960 \
@@ -63,5 +69,5 @@ train)
   tail -n 3 "$LOG/curve_ppo.csv" 2>/dev/null; cat "$LOG/eval_ppo.json" 2>/dev/null
   pack
   ;;
-*) echo "usage: session_g.sh {profile|sweep V...|accuracy V...|train SIM...}"; exit 2 ;;
+*) echo "usage: session_g.sh {profile|sweep V...|grid|accuracy V...|train SIM...}"; exit 2 ;;
 esac
