@@ -8,7 +8,8 @@ Every dt runs the same worlds from the same initial state under the same smooth 
 (20 Hz targets, low-pass filtered), with observation and tactile noise off. Against the reference dt it
 reports the cap angle error (median and 90th percentile |θ - θ_ref| over worlds at the end), the fingertip
 normal-force error (RMS over time, worlds and fingers, and the reference's RMS force for scale), the
-agreement of the binary contacts (0.01 N), and the control rate on this device. Each ``--variants`` entry
+agreement of the binary contacts (0.01 N), the control rate on this device, and the row's own force RMS and
+largest fingertip force (spikes show there). Each ``--variants`` entry
 (comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
 reference. The reference collides on every substep; ``--ref-sim`` sets its (and the dt rows') other settings,
 for the dt check of another contact model against itself (``--ref-sim cone=elliptic,impratio=10,njmax=200``
@@ -113,9 +114,9 @@ def main(argv=None) -> None:
     print(
         "| dt / settings | median |Δθ| end [rad] | p90 |Δθ| end [rad] | force RMS err [N] "
         "| ref force RMS [N] | "
-        "contact agreement | control env-steps/s | exploded |"
+        "contact agreement | control env-steps/s | exploded | force RMS [N] | max force [N] |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for label, sim in [*rows, (f"1/{a.ref:g} (reference)", None)]:
         r = ref if sim is None else rollout(a.task, a.hand, a.num_envs, device, sim, actions)
         err = (r["theta"][-1] - ref["theta"][-1]).abs()
@@ -123,7 +124,8 @@ def main(argv=None) -> None:
         agree = ((r["force"] > 0.01) == (f_ref > 0.01)).float().mean()
         print(
             f"| {label} | {err.median():.4f} | {err.quantile(0.9):.4f} | {f_err:.4f} | "
-            f"{(f_ref**2).mean().sqrt():.4f} | {agree:.3f} | {r['rate']:,.0f} | {int(r['exploded'])} |",
+            f"{(f_ref**2).mean().sqrt():.4f} | {agree:.3f} | {r['rate']:,.0f} | {int(r['exploded'])} | "
+            f"{(r['force'] ** 2).mean().sqrt():.2f} | {r['force'].max():.1f} |",
             flush=True,
         )
 

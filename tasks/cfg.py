@@ -21,19 +21,18 @@ class SimCfg:
     # "conditional": the solver loop is a CUDA-graph while node that stops when every world has converged;
     # "unrolled": always ``iterations`` passes (converged worlds return early), every kernel a graph node
     solver_loop: str = "conditional"
-    # friction cone: "pyramidal" (MuJoCo's default; 4 rows per contact, incremental Newton solver) with
-    # MuJoCo's impratio 1 is 1.8x faster at 8192 worlds than "elliptic" and as accurate against its own
-    # finer dt; impratio > 1 suits only the elliptic cone (with pyramidal it gave kN force spikes).
-    # Until session G the defaults were elliptic, impratio 10, njmax 200, collide_every 1: docs/tasks.md
-    cone: str = "pyramidal"
-    impratio: float = 1.0
+    # friction cone: elliptic (the exact Coulomb cone) with impratio 10. "pyramidal" (MuJoCo's default,
+    # incremental Newton solver) is 1.3-1.5x faster at 8192 worlds but needs impratio 1 and grips caps less:
+    # docs/tasks.md "Friction cone" (--sim cone=pyramidal impratio=1 njmax=300 collide_every=2)
+    cone: str = "elliptic"
+    impratio: float = 10.0
     integrator: str = "implicitfast"
-    njmax: int = 300  # constraint rows per world (pyramidal: up to ~200 seen at 8192 worlds)
+    njmax: int = 200  # constraint rows per world (elliptic: up to ~100 seen; a pyramid needs ~300)
     nconmax: int = 100  # contact points per world
     contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
-    collide_every: int = 2
+    collide_every: int = 1
     friction: float = 1.0  # shape friction coefficient of hand and object
     filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)

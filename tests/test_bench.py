@@ -107,3 +107,10 @@ def test_trace_summary_sums_kernels_into_parts(capsys, tmp_path):
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(ValueError, match="bad.json"):
         mod.load(str(tmp_path / "bad.json"))
+
+
+def test_cap_grip_rows_per_contact_model(capsys):
+    _load("cap_grip").main(["--seconds", "0.05", "--variants", "", "cone=pyramidal,impratio=1,njmax=300"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
+    assert [r.split("|")[1].strip() for r in rows[1:]] == ["defaults", "cone=pyramidal,impratio=1,njmax=300"]
+    assert "cap_u03" in rows[0] and len(rows[1].split("|")) == len(rows[0].split("|"))

@@ -61,12 +61,17 @@ def task_model(request):
     return request.param, b.finalize(device="cpu"), insts
 
 
-def _run(model, steps, torque=None, insts=()):
+# both friction models the task envs offer: the elliptic default and the pyramidal option (impratio 1)
+CONES = {"elliptic": ("elliptic", 10.0), "pyramidal": ("pyramidal", 1.0)}
+
+
+def _run(model, steps, torque=None, insts=(), cone="elliptic"):
     """Step SolverMuJoCo (Newton contacts); returns (body_q at start [B, 7], final state)."""
     import newton
 
+    kind, impratio = CONES[cone]
     solver = newton.solvers.SolverMuJoCo(
-        model, use_mujoco_contacts=False, njmax=300, nconmax=150, cone="elliptic", impratio=10.0
+        model, use_mujoco_contacts=False, njmax=300, nconmax=150, cone=kind, impratio=impratio
     )
     invweight = solver.mjw_model.body_invweight0.numpy()[0]  # [bodies of one world, (translation, rotation)]
     for inst in insts:  # hinged bodies must not hit MuJoCo's on-axis fallback (very soft contacts)
@@ -199,7 +204,8 @@ def _rotate(q, v):
     return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
 
 
-def test_finger_at_target_turns_faucet_handle():
+@pytest.mark.parametrize("cone", list(CONES))
+def test_finger_at_target_turns_faucet_handle(cone):
     """A sphere 'fingertip' at the index target, swept about the handle axis, pushes the handle round.
 
     Checks that the targets sit on the trailing side (pushing in the task sense) and that contact with the
@@ -238,7 +244,7 @@ def test_finger_at_target_turns_faucet_handle():
         b.end_world()
     b.add_ground_plane()
     model = b.finalize(device="cpu")
-    _, state = _run(model, 240)
+    _, state = _run(model, 240, cone=cone)
     q = state.joint_q.numpy()
     for inst, j in zip(insts, fingers):
         finger_q = q[model.joint_q_start.numpy()[j]]
@@ -247,41 +253,17 @@ def test_finger_at_target_turns_faucet_handle():
 
 
 def test_pressing_finger_twists_every_cap():
-    """A sphere pressed on the cap's side (PD slider, ~2 N) and swept about the axis turns each cap forward.
+    """A sphere pressed on the cap's side (PD slider, ~2 N) and swept about the axis turns each cap forward
+    (``objects.grip``, the task envs' default contact model).
 
     Friction (smooth caps) or ribs (knurled, prism caps) must transmit the sweep: this fails if the cap's
     contacts are too soft (MuJoCo's on-axis invweight fallback) or the axis sense is wrong.
     """
-    import newton
+    from dexmani_warp.objects.grip import cap_twist_angles
+    from dexmani_warp.tasks import SimCfg
 
     entries = load_manifest("cap", "seen") + load_manifest("cap", "unseen")
-    b = newton.ModelBuilder()
-    newton.solvers.SolverMuJoCo.register_custom_attributes(b)
-    b.default_shape_cfg.gap = 0.01
-    insts = []
-    eye = wp.mat33(1e-6, 0.0, 0.0, 0.0, 1e-6, 0.0, 0.0, 0.0, 1e-6)
-    pos = newton.JointTargetMode.POSITION
-    for i, e in enumerate(entries):
-        b.begin_world()
-        inst = add_object(b, e, world_xform(i))
-        pivot = wp.transform(wp.transform_point(world_xform(i), wp.vec3(*e.body_pos)), world_xform(i).q)
-        arm = b.add_link(xform=pivot, mass=0.01, inertia=eye)
-        start = e.radius + 0.009 + 0.002  # sphere surface 2 mm off the cap
-        grip = wp.transform((start, 0.0, 0.5 * e.height), wp.quat_identity())
-        finger = b.add_link(xform=wp.transform_multiply(pivot, grip), mass=0.01, inertia=eye)
-        b.add_shape_sphere(finger, radius=0.009)
-        j0 = b.add_joint_revolute(-1, arm, parent_xform=pivot, axis=e.axis, armature=1e-3, target_q=1.0,
-                                  target_ke=5.0, target_kd=0.5, actuator_mode=pos)  # fmt: skip
-        j1 = b.add_joint_prismatic(arm, finger, parent_xform=grip, axis=(1.0, 0.0, 0.0), armature=1e-3,
-                                   target_q=-0.007, target_ke=400.0, target_kd=5.0,
-                                   actuator_mode=pos)  # fmt: skip
-        b.add_articulation([j0, j1])
-        insts.append(inst)
-        b.end_world()
-    b.add_ground_plane()
-    model = b.finalize(device="cpu")
-    _, state = _run(model, 240)
-    q = state.joint_q.numpy()
-    assert np.isfinite(q).all()
-    for inst in insts:
-        assert q[inst.joint_coord] > 0.1, f"{inst.entry.name}: cap turned only {q[inst.joint_coord]:.3f} rad"
+    angles = cap_twist_angles(entries, SimCfg())
+    assert np.isfinite(list(angles.values())).all()
+    for name, q in angles.items():
+        assert q > 0.1, f"{name}: cap turned only {q:.3f} rad"
