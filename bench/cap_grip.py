@@ -30,9 +30,10 @@ def main(argv=None) -> None:
     import warp as wp
 
     wp.config.quiet = True
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+
     from dexmani_warp.objects.grip import cap_twist_angles
     from dexmani_warp.objects.loader import load_manifest
-    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
     entries = load_manifest("cap", "seen") + load_manifest("cap", "unseen")
     names = [e.name for e in entries]

@@ -259,8 +259,9 @@ def test_pressing_finger_twists_every_cap():
     Friction (smooth caps) or ribs (knurled, prism caps) must transmit the sweep: this fails if the cap's
     contacts are too soft (MuJoCo's on-axis invweight fallback) or the axis sense is wrong.
     """
-    from dexmani_warp.objects.grip import cap_twist_angles
     from dexmani_warp.tasks import SimCfg
+
+    from dexmani_warp.objects.grip import cap_twist_angles
 
     entries = load_manifest("cap", "seen") + load_manifest("cap", "unseen")
     angles = cap_twist_angles(entries, SimCfg())
