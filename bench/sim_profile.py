@@ -12,7 +12,9 @@ is captured into its own graph and replayed, so launch overhead is excluded as i
 It also prints the contacts and constraint rows per world (mean / max over worlds, against ``nconmax`` /
 ``njmax``), the broad-phase pairs handed to the narrow phase, the solver iterations each world needed, the
 host time to issue one ``env.step`` from an idle GPU queue (set against its GPU time, it says whether Python
-is the bottleneck) and the host synchronisations inside one step (torch's sync debug mode).
+is the bottleneck) and the host synchronisations inside one step (torch's sync debug mode). ``--trace T.json``
+also lists the top GPU kernels and writes a Chrome trace; ``python bench/trace_summary.py T.json`` sums it
+into parts (narrow phase, solver passes, rest).
 """
 
 from __future__ import annotations
