@@ -15,6 +15,8 @@
 #                                                         the reference (and the 1/240 row) its own settings
 #   OUT=$OUT bash scripts/gpu/session_g.sh train SIM ...  PPO on LEAP + cap with --sim SIM (resumes when a
 #                                                         checkpoint exists; ITERS, MINUTES), packs its curve
+#   OUT=$OUT bash scripts/gpu/session_g.sh pyramid        sweep + train + accuracy of the pyramidal cone at
+#                                                         impratio 1 (njmax 300, collide_every=2), one call
 # Every phase packs $LOG into $OUT/logs.tgz when it ends.
 set -uo pipefail
 OUT=${OUT:-runs/gpu}; LOG=runs/gpu_g; mkdir -p "$OUT" "$LOG"
@@ -59,15 +61,21 @@ accuracy)
   pack
   ;;
 train)
-  run=runs/cap_leap_ppo_g; resume=()
+  tag=$(echo "${*:-defaults}" | tr ' =,.' '____'); run=runs/cap_leap_ppo_g_$tag; resume=()  # one run per SIM
   [ -f "$run/checkpoint.pt" ] && resume=(--resume)
   timeout "$(left)" python train/run.py --task cap --hand leap --method ppo --iterations "${ITERS:-60}" \
     --max-minutes "${MINUTES:-8}" --eval-envs 256 --save-every 5 --out "$run" --sim "$@" "${resume[@]}" \
-    > "$LOG/train_ppo.log" 2>&1
-  cp "$run/curve.csv" "$LOG/curve_ppo.csv" 2>/dev/null
-  cp "$run/eval.json" "$LOG/eval_ppo.json" 2>/dev/null
-  tail -n 3 "$LOG/curve_ppo.csv" 2>/dev/null; cat "$LOG/eval_ppo.json" 2>/dev/null
+    > "$LOG/train_ppo_$tag.log" 2>&1
+  cp "$run/curve.csv" "$LOG/curve_ppo_$tag.csv" 2>/dev/null
+  cp "$run/eval.json" "$LOG/eval_ppo_$tag.json" 2>/dev/null
+  tail -n 3 "$LOG/curve_ppo_$tag.csv" 2>/dev/null; cat "$LOG/eval_ppo_$tag.json" 2>/dev/null
   pack
   ;;
-*) echo "usage: session_g.sh {profile|sweep V...|grid|accuracy V...|train SIM...}"; exit 2 ;;
+pyramid)  # the next session's first call, ~10 min on a fresh machine: the pyramidal option at impratio 1
+  P=cone=pyramidal,impratio=1,njmax=300
+  BENCH_S=240 bash "$0" sweep "$P,collide_every=2" "$P,iterations=5,collide_every=2" ""
+  BENCH_S=200 ITERS=60 MINUTES=2.5 bash "$0" train ${P//,/ } collide_every=2
+  REF_SIM=$P BENCH_S=140 bash "$0" accuracy "$P,collide_every=2"
+  ;;
+*) echo "usage: session_g.sh {profile|sweep V...|grid|accuracy V...|train SIM...|pyramid}"; exit 2 ;;
 esac
