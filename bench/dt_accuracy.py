@@ -12,8 +12,8 @@ agreement of the binary contacts (0.01 N), the control rate on this device, and 
 largest fingertip force (spikes show there). Each ``--variants`` entry
 (comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
 reference. The reference collides on every substep; ``--ref-sim`` sets its (and the dt rows') other settings,
-for the dt check of another contact model against itself (``--ref-sim cone=elliptic,impratio=10,njmax=200``
-is the check of the settings before session G).
+for the dt check of another contact model against itself (``--ref-sim cone=pyramidal,impratio=1,njmax=300``:
+the pyramidal friction cone, docs/tasks.md).
 """
 
 from __future__ import annotations
