@@ -12,7 +12,9 @@ class SimCfg:
 
     dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps per 20 Hz control step
     control_hz: float = 20.0  # policy rate [Hz]
-    iterations: int = 10  # MuJoCo solver iterations (a cap: docs/tasks.md "Solver iteration cap")
+    # MuJoCo solver iterations, a cap: at 8192 worlds the loop runs until the slowest world converges
+    # (docs/tasks.md "Solver iteration cap"; 10 until session H: as accurate, 14 % slower on the H100)
+    iterations: int = 5
     ls_iterations: int = 10  # MuJoCo line-search iterations
     # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; MuJoCo's
     # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (what ran so far); docs/tasks.md measures looser ones
@@ -29,11 +31,19 @@ class SimCfg:
     integrator: str = "implicitfast"
     njmax: int = 200  # constraint rows per world (elliptic: up to ~100 seen; a pyramid needs ~300)
     nconmax: int = 100  # contact points per world
-    contact_gap: float = 0.005  # speculative detection distance [m] (Newton's default 0.1 m is far too large)
+    # speculative detection distance [m]; Newton's narrow phase handles every shape pair whose grown AABBs
+    # overlap. None = 1 mm with a collision pass every substep, where the gap changes the work, not the
+    # physics (half the pairs of the 5 mm used until session H), and 5 mm with collide_every > 1, where it
+    # decides which contacts the substeps between passes see (docs/tasks.md "Contact gap 1 mm")
+    contact_gap: float | None = None
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
     collide_every: int = 1
     friction: float = 1.0  # shape friction coefficient of hand and object
+    # the hand's capsule colliders as 74-vertex convex hulls (±0.4 mm of the capsule): every collider is then
+    # a box, convex mesh or plane and Newton's narrow phase compiles its lean GJK/MPR kernels. Measured
+    # slower (exhaustive hull support) and less accurate: docs/tasks.md "Contact gap 1 mm"
+    lean_colliders: bool = False
     filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
     # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
@@ -50,6 +60,10 @@ class SimCfg:
             raise ValueError(f"SimCfg.solver_loop: expected conditional | unrolled, got {self.solver_loop!r}")
         if int(self.collide_every) != self.collide_every or self.collide_every < 1:
             raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
+        if self.contact_gap is None:
+            self.contact_gap = 0.001 if self.collide_every == 1 else 0.005
+        if not self.contact_gap >= 0.0:
+            raise ValueError(f"SimCfg.contact_gap: expected a distance >= 0 [m], got {self.contact_gap}")
         if not (self.tolerance > 0 and self.ls_tolerance > 0):
             raise ValueError(
                 f"SimCfg.tolerance / ls_tolerance: expected > 0, got {self.tolerance} / {self.ls_tolerance}"
@@ -182,7 +196,7 @@ def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:
                 kw[key] = text.lower() in ("true", "1")
             elif kind == "int":
                 kw[key] = int(text)
-            elif kind == "float":
+            elif kind in ("float", "float | None"):
                 num, _, den = text.partition("/")
                 kw[key] = float(num) / float(den) if den else float(num)
             else:

@@ -78,6 +78,48 @@ def meshify_primitives(builder: newton.ModelBuilder, shapes) -> None:
         builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
 
 
+def capsule_hull_points(radius: float, half_height: float, around: int = 12) -> np.ndarray:
+    """[74, 3] m: vertices of a convex hull that approximates a z-axis capsule (``radius``, ``half_height``).
+
+    Rings of ``around`` points at latitudes 0, 0.5 and 1.0 rad on both hemispheres plus the two poles, all
+    pushed out by 3 % of the radius so the facets straddle the true surface: for the LEAP pad (r 1.05 cm) the
+    hull lies within -0.36 / +0.32 mm of the capsule (tests/tasks/test_scene.py).
+    """
+    k = 1.03 * radius
+    a = 2.0 * np.pi * np.arange(around) / around
+    pts = [(0.0, 0.0, -half_height - k), (0.0, 0.0, half_height + k)]
+    for lat in (0.0, 0.5, 1.0):
+        for side in (-1.0, 1.0):
+            z = side * (half_height + k * np.sin(lat))
+            pts += [(k * np.cos(lat) * np.cos(t), k * np.cos(lat) * np.sin(t), z) for t in a]
+    return np.asarray(pts, dtype=np.float32)
+
+
+def meshify_capsules(builder: newton.ModelBuilder, shapes) -> int:
+    """Turn the capsule colliders among ``shapes`` into convex hulls in place (``SimCfg.lean_colliders``).
+
+    Pose, mass and contact settings are kept; returns how many were converted.
+    """
+    import trimesh
+    from newton._src.geometry.utils import compute_shape_radius
+
+    G = newton.GeoType
+    done = 0
+    for i in shapes:
+        if builder.shape_type[i] != G.CAPSULE:
+            continue
+        sc = builder.shape_scale[i]  # (radius, half height, -)
+        hull = trimesh.convex.convex_hull(capsule_hull_points(float(sc[0]), float(sc[1])))
+        faces = np.asarray(hull.faces, np.int32).reshape(-1)
+        mesh = newton.Mesh(np.asarray(hull.vertices, np.float32), faces)
+        builder.shape_type[i] = G.CONVEX_MESH
+        builder.shape_source[i] = mesh
+        builder.shape_scale[i] = (1.0, 1.0, 1.0)
+        builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
+        done += 1
+    return done
+
+
 def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
     """Mean active fingertip point [3] m, wrist frame, at mid-range joints (= action 0); FK of the hand."""
     b = newton.ModelBuilder()
@@ -150,7 +192,10 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
         wz = max(entry.top_z + cfg.palm_clearance, entry.top_z - 0.5 * entry.height + tip_c[2])
         wrist = wp.transform(wp.vec3(wx, wy, wz), PALM_DOWN)
         root = wp.transform_multiply(wrist, wp.transform_inverse(r2w))
+        first_hand_shape = t.shape_count
         hands.append(add_hand(t, spec, xform=root))
+        if cfg.sim.lean_colliders:
+            meshify_capsules(t, range(first_hand_shape, t.shape_count))
         placed.append(obj)
         main.replicate(t, int(count))
         wrists += [np.array(wrist, dtype=np.float32)] * int(count)

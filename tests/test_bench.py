@@ -53,9 +53,12 @@ def test_sim_throughput_variants_one_row_each(capsys, tmp_path):
 def test_dt_accuracy_compares_variants_with_the_reference(capsys):
     args = ["--device", "cpu", "--num-envs", "2", "--steps", "4", "--dts", "240", "--ref", "480"]
     _load("dt_accuracy").main([*args, "--variants", "contact_gap=0.01,iterations=20"])
-    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
+    out = capsys.readouterr().out
+    rows = [r for r in out.splitlines() if r.startswith("| ")]
     labels = [r.split("|")[1].strip() for r in rows[1:]]
     assert labels == ["1/240", "contact_gap=0.01,iterations=20", "1/480 (reference)"]
+    ref = next(r for r in out.splitlines() if r.startswith("reference: "))
+    assert "iterations=10," in ref and "collide_every=1," in ref  # not the defaults' speed cap of 5
     assert rows[-1].split("|")[2].strip() == "0.0000"  # the reference against itself
 
 

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # GPU session G: where the physics step of LEAP + cap at 8192 worlds goes, and the levers toward 200k control
-# env-steps/s. Device calls on one warm machine (each call <= 10 min; logs stay in runs/gpu_g there):
+# env-steps/s. Device calls on one warm machine (each call <= 10 min; logs stay in $LOG there, default runs/gpu_g):
 #   OUT=$OUT bash scripts/gpu/session_g.sh profile        step profile + kernel trace of the defaults (the first
 #                                                         CUDA process also compiles, ~4 min on a fresh machine),
 #                                                         then of iterations=5 collide_every=2 with the solver
@@ -19,7 +19,7 @@
 #                                                         impratio 1 (njmax 300, collide_every=2), one call
 # Every phase packs $LOG into $OUT/logs.tgz when it ends.
 set -uo pipefail
-OUT=${OUT:-runs/gpu}; LOG=runs/gpu_g; mkdir -p "$OUT" "$LOG"
+OUT=${OUT:-runs/gpu}; LOG=${LOG:-runs/gpu_g}; mkdir -p "$OUT" "$LOG"
 export PYTHONUNBUFFERED=1
 BENCH_S=${BENCH_S:-540}
 

@@ -195,6 +195,28 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
     assert err < 1e-4, err
 
 
+def test_contact_gap_changes_the_work_not_the_physics():
+    """Collision every substep: a contact found at a positive distance never becomes a constraint row
+    (MuJoCo's margin is 0, the solver reads the distance at the poses it was found at), so a 1 mm gap steps
+    exactly as the 5 mm one with fewer narrow-phase pairs (docs/tasks.md "Contact gap 1 mm")."""
+    from dexmani_warp.tasks import SimCfg, make_env
+
+    wide, narrow = (
+        make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(contact_gap=g))
+        for g in (0.005, 0.001)
+    )
+    gen = torch.Generator().manual_seed(1)
+    pairs, rows = {0.005: 0, 0.001: 0}, 0
+    for _ in range(6):
+        a = torch.rand(2, wide.num_actions, generator=gen) * 2 - 1
+        for env, g in ((wide, 0.005), (narrow, 0.001)):
+            env.step(a)
+            pairs[g] += int(env._pipe.broad_phase_pair_count.numpy()[0])
+        rows += int(wide.solver.mjw_data.nefc.numpy().sum())
+    assert rows > 0 and pairs[0.001] < pairs[0.005]  # the fingers touched the cap; less narrow-phase work
+    assert (wide.joint_q - narrow.joint_q).abs().max() < 1e-6
+
+
 def test_solver_settings_reach_mujoco_warp(env_factory):
     """``SimCfg`` caps and tolerances are what MuJoCo-Warp runs with (throughput levers, docs/tasks.md)."""
     from dexmani_warp.tasks import SimCfg
