@@ -55,7 +55,6 @@ def meshify_primitives(builder: newton.ModelBuilder, shapes) -> None:
     worlds, so heterogeneous objects (a knurled cap here, a smooth one there) must be meshes.
     """
     import trimesh
-    from newton._src.geometry.utils import compute_shape_radius
 
     G = newton.GeoType
     for i in shapes:
@@ -71,11 +70,19 @@ def meshify_primitives(builder: newton.ModelBuilder, shapes) -> None:
             m.apply_scale([sc[0]] * 3 if t == G.SPHERE else list(sc))
         else:
             continue
-        mesh = newton.Mesh(np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int32).reshape(-1))
-        builder.shape_type[i] = G.CONVEX_MESH
-        builder.shape_source[i] = mesh
-        builder.shape_scale[i] = (1.0, 1.0, 1.0)
-        builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
+        _set_convex_mesh(builder, i, m)
+
+
+def _set_convex_mesh(builder: newton.ModelBuilder, i: int, m) -> None:
+    """Make shape ``i`` the convex mesh ``m`` (a trimesh in the shape frame); pose, mass, contact kept."""
+    from newton._src.geometry.utils import compute_shape_radius
+
+    G = newton.GeoType
+    mesh = newton.Mesh(np.asarray(m.vertices, np.float32), np.asarray(m.faces, np.int32).reshape(-1))
+    builder.shape_type[i] = G.CONVEX_MESH
+    builder.shape_source[i] = mesh
+    builder.shape_scale[i] = (1.0, 1.0, 1.0)
+    builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
 
 
 def capsule_hull_points(radius: float, half_height: float, around: int = 12) -> np.ndarray:
@@ -101,21 +108,14 @@ def meshify_capsules(builder: newton.ModelBuilder, shapes) -> int:
     Pose, mass and contact settings are kept; returns how many were converted.
     """
     import trimesh
-    from newton._src.geometry.utils import compute_shape_radius
 
-    G = newton.GeoType
     done = 0
     for i in shapes:
-        if builder.shape_type[i] != G.CAPSULE:
+        if builder.shape_type[i] != newton.GeoType.CAPSULE:
             continue
         sc = builder.shape_scale[i]  # (radius, half height, -)
         hull = trimesh.convex.convex_hull(capsule_hull_points(float(sc[0]), float(sc[1])))
-        faces = np.asarray(hull.faces, np.int32).reshape(-1)
-        mesh = newton.Mesh(np.asarray(hull.vertices, np.float32), faces)
-        builder.shape_type[i] = G.CONVEX_MESH
-        builder.shape_source[i] = mesh
-        builder.shape_scale[i] = (1.0, 1.0, 1.0)
-        builder.shape_collision_radius[i] = compute_shape_radius(G.CONVEX_MESH, (1.0, 1.0, 1.0), mesh)
+        _set_convex_mesh(builder, i, hull)
         done += 1
     return done
 
