@@ -11,7 +11,8 @@ normal-force error (RMS over time, worlds and fingers, and the reference's RMS f
 agreement of the binary contacts (0.01 N), the control rate on this device, and the row's own force RMS and
 largest fingertip force (spikes show there). Each ``--variants`` entry
 (comma-separated ``SimCfg`` overrides, default dt unless it sets one) is one more row against the same
-reference. The reference collides on every substep with a solver cap of 10 iterations; ``--ref-sim`` sets
+reference. The reference collides on every substep with a solver cap of 10 iterations and the hand's boxes
+as Newton boxes (its exact box-hull depth certificate); ``--ref-sim`` sets
 its (and the dt rows') other settings, for the dt check of another contact model against itself
 (``--ref-sim cone=pyramidal,impratio=1,njmax=300``: the pyramidal friction cone, docs/tasks.md).
 """
@@ -104,9 +105,10 @@ def main(argv=None) -> None:
     def at_rate(hz: float, extra: tuple = ()):
         return sim_cfg_from_strings([*extra, *base, f"dt={1.0 / hz!r}"])
 
-    # the reference collides on every substep and keeps the 10-iteration solver cap of every earlier check
-    # (the default cap of 5 is a speed setting; --ref-sim overrides both); the dt rows keep the defaults
-    ref_cfg = at_rate(a.ref, ("collide_every=1", "iterations=10"))
+    # the reference collides on every substep, keeps the 10-iteration solver cap of every earlier check and
+    # Newton's exact box-hull depth certificate (the default cap of 5 and box hulls are speed settings;
+    # --ref-sim overrides them); the dt rows keep the defaults
+    ref_cfg = at_rate(a.ref, ("collide_every=1", "iterations=10", "box_hulls=false"))
     print(f"reference: {ref_cfg}")
     ref = rollout(a.task, a.hand, a.num_envs, device, ref_cfg, actions)
     f_ref = ref["force"]

@@ -12,7 +12,7 @@ Prints the device, the configuration and, per (hand, task, N): control env-steps
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
 too, as in ``env.step``), physics env-steps/s,
 build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list
-(atomic write).
+(atomic write), with the (world, control step) pairs whose constraint rows overflowed ``njmax``.
 """
 
 from __future__ import annotations
@@ -70,6 +70,7 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
         "ms_per_control_step": 1e3 * full / steps,
         "build_s": build,
         "exploded": int(stats["exploded"]),
+        "row_overflow": int(stats["row_overflow"]),
         "sim": list(sim),
     }
 

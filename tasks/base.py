@@ -90,6 +90,8 @@ class DexRotationEnv(VecEnv):
         self.art_per_world = self.model.articulation_count // n
         self._art_mask = torch.zeros(self.model.articulation_count, dtype=torch.bool, device=dev)
         self._warm = t(self.solver.mjw_data.qacc_warmstart) if hasattr(self.solver, "mjw_data") else None
+        # [N] int32 MuJoCo-Warp overflow bits per world (OR-ed by the substeps, zeroed every control step)
+        self._overflow = t(self.solver.mjw_data.overflow) if hasattr(self.solver, "mjw_data") else None
 
         # buffers
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -105,7 +107,10 @@ class DexRotationEnv(VecEnv):
         self.m_t = torch.zeros(n, 6, **f32)
         self._gen = torch.Generator(device=dev).manual_seed(cfg.seed)
         self._step_ctr = torch.zeros(1, dtype=torch.int32, device=dev)
-        self.stats = {k: torch.zeros((), **f32) for k in ("episodes", "successes", "angle", "exploded")}
+        # finished episodes, their successes and angle sum; worlds that exploded; (world, control step) pairs
+        # whose constraint rows overflowed SimCfg.njmax (MuJoCo-Warp dropped the rows past it)
+        keys = ("episodes", "successes", "angle", "exploded", "row_overflow")
+        self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
         self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
         self._init_task()
@@ -284,6 +289,7 @@ class DexRotationEnv(VecEnv):
         a = self.apply_actions(actions)
         self._simulate()
         self._step_ctr += 1
+        overflow = self._row_overflow()
         self._sense()
         self._update_task_state(None)
         exploded = ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
@@ -301,6 +307,7 @@ class DexRotationEnv(VecEnv):
         self.stats["successes"] += (success.float() * d).sum()
         self.stats["angle"] += (torch.nan_to_num(self.theta_max) * d).sum()
         self.stats["exploded"] += exploded.float().sum()
+        self.stats["row_overflow"] += overflow.float().sum()
         self.last_success = torch.where(dones, success, self.last_success)
         self.last_episode_angle = torch.where(
             dones, torch.nan_to_num(self.theta_max), self.last_episode_angle
@@ -312,6 +319,7 @@ class DexRotationEnv(VecEnv):
                 "/task/contacts": self.contact.float().sum(-1).mean(),
                 "/task/successes": success.float().sum(),  # success events per step
                 "/task/exploded": exploded.float().sum(),
+                "/task/row_overflow": overflow.float().sum(),
             }
         )
         self.last_action = a
@@ -373,6 +381,17 @@ class DexRotationEnv(VecEnv):
         return TensorDict(
             {"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device
         )
+
+    def _row_overflow(self) -> torch.Tensor:
+        """[N] bool: the world's constraint rows overflowed ``SimCfg.njmax`` in a substep of this control
+        step (MuJoCo-Warp keeps the first ``njmax`` rows and drops the rest); clears the overflow bits."""
+        if self._overflow is None:
+            return torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+        from mujoco_warp import OverflowType
+
+        over = (self._overflow & int(OverflowType.NEFC)) != 0
+        self._overflow.zero_()
+        return over
 
     def pop_episode_stats(self) -> dict[str, float]:
         """Finished-episode totals since the last call (one host sync), then zero them."""

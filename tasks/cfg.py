@@ -29,12 +29,19 @@ class SimCfg:
     cone: str = "elliptic"
     impratio: float = 10.0
     integrator: str = "implicitfast"
-    njmax: int = 200  # constraint rows per world (elliptic: up to ~100 seen; a pyramid needs ~300)
-    nconmax: int = 100  # contact points per world
+    # constraint rows per world: peaks of at most 83 over every hand and task (bench/contact_peaks.py; 88 with
+    # collide_every=2), 82 at 8192 LEAP + cap worlds on the GPU; a world past it loses the extra rows and is
+    # counted (stats "row_overflow"); 200 until session I; a pyramid needs ~300
+    njmax: int = 128
+    # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds; mean 1-5
+    # per world, 11-13 with collide_every=2); 100 until session I
+    nconmax: int = 64
     # speculative detection distance [m]; Newton's narrow phase handles every shape pair whose grown AABBs
-    # overlap. None = 1 mm with a collision pass every substep, where the gap changes the work, not the
-    # physics (half the pairs of the 5 mm used until session H), and 5 mm with collide_every > 1, where it
-    # decides which contacts the substeps between passes see (docs/tasks.md "Contact gap 1 mm")
+    # overlap. None = 0.1 mm with a collision pass every substep, where a positive gap changes the work, not
+    # the physics (MuJoCo's margin is 0: a contact found at a positive distance never becomes a constraint
+    # row; 5 mm until session H, 1 mm in session H; exactly 0 loses touching contacts whose computed distance
+    # rounds above 0), and 5 mm with collide_every > 1, where it decides which contacts the substeps between
+    # passes see (docs/tasks.md "Contact gap 0.1 mm, box hulls")
     contact_gap: float | None = None
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
@@ -42,8 +49,13 @@ class SimCfg:
     friction: float = 1.0  # shape friction coefficient of hand and object
     # the hand's capsule colliders as 74-vertex convex hulls (±0.4 mm of the capsule): every collider is then
     # a box, convex mesh or plane and Newton's narrow phase compiles its lean GJK/MPR kernels. Measured
-    # slower (exhaustive hull support) and less accurate: docs/tasks.md "Contact gap 1 mm"
+    # slower (exhaustive hull support) and less accurate: docs/tasks.md "Contact gap 1 mm" (session H)
     lean_colliders: bool = False
+    # the hand's box colliders as 8-vertex convex meshes (the same boxes): Newton then resolves a hand box
+    # overlapping an object hull as any hull pair (MPR portal) instead of its exact box-hull depth
+    # certificate, which led the narrow phase's GPU time: 1.06x on the H100, force error within the dt
+    # check's noise at scale (+1.3-1.8 %; docs/tasks.md "Contact gap 0.1 mm, box hulls")
+    box_hulls: bool = True
     filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
     use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
     # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
@@ -61,7 +73,7 @@ class SimCfg:
         if int(self.collide_every) != self.collide_every or self.collide_every < 1:
             raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
         if self.contact_gap is None:
-            self.contact_gap = 0.001 if self.collide_every == 1 else 0.005
+            self.contact_gap = 1e-4 if self.collide_every == 1 else 0.005
         if not self.contact_gap >= 0.0:
             raise ValueError(f"SimCfg.contact_gap: expected a distance >= 0 [m], got {self.contact_gap}")
         if not (self.tolerance > 0 and self.ls_tolerance > 0):

@@ -120,6 +120,23 @@ def meshify_capsules(builder: newton.ModelBuilder, shapes) -> int:
     return done
 
 
+def meshify_boxes(builder: newton.ModelBuilder, shapes) -> int:
+    """Turn the box colliders among ``shapes`` into 8-vertex convex meshes in place (``SimCfg.box_hulls``).
+
+    Same geometry, pose, mass and contact settings; returns how many were converted.
+    """
+    import trimesh
+
+    done = 0
+    for i in shapes:
+        if builder.shape_type[i] != newton.GeoType.BOX:
+            continue
+        sc = builder.shape_scale[i]  # half extents [m]
+        _set_convex_mesh(builder, i, trimesh.creation.box(extents=[2 * sc[0], 2 * sc[1], 2 * sc[2]]))
+        done += 1
+    return done
+
+
 def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
     """Mean active fingertip point [3] m, wrist frame, at mid-range joints (= action 0); FK of the hand."""
     b = newton.ModelBuilder()
@@ -196,6 +213,8 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
         hands.append(add_hand(t, spec, xform=root))
         if cfg.sim.lean_colliders:
             meshify_capsules(t, range(first_hand_shape, t.shape_count))
+        if cfg.sim.box_hulls:
+            meshify_boxes(t, range(first_hand_shape, t.shape_count))
         placed.append(obj)
         main.replicate(t, int(count))
         wrists += [np.array(wrist, dtype=np.float32)] * int(count)

@@ -59,6 +59,7 @@ def test_dt_accuracy_compares_variants_with_the_reference(capsys):
     assert labels == ["1/240", "contact_gap=0.01,iterations=20", "1/480 (reference)"]
     ref = next(r for r in out.splitlines() if r.startswith("reference: "))
     assert "iterations=10," in ref and "collide_every=1," in ref  # not the defaults' speed cap of 5
+    assert "box_hulls=False," in ref  # Newton's exact box-hull depth certificate
     assert rows[-1].split("|")[2].strip() == "0.0000"  # the reference against itself
 
 
@@ -117,3 +118,18 @@ def test_cap_grip_rows_per_contact_model(capsys):
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
     assert [r.split("|")[1].strip() for r in rows[1:]] == ["defaults", "cone=pyramidal,impratio=1,njmax=300"]
     assert "cap_u03" in rows[0] and len(rows[1].split("|")) == len(rows[0].split("|"))
+
+
+def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
+    mod = _load("contact_peaks")
+    args = ["--device", "cpu", "--envs", "2", "--steps", "4", "--hands", "leap", "--tasks", "cap"]
+    mod.main([*args, "--sim", "njmax=150"])
+    out = capsys.readouterr().out
+    assert "max (njmax 150)" in out and "max (nconmax 64)" in out
+    row = next(r for r in out.splitlines() if r.startswith("| leap | cap |"))
+    c_mean, c_p99, c_max, r_mean, r_p99, r_max = (float(x) for x in row.split("|")[3:9])
+    assert 0 <= c_mean <= c_p99 <= c_max and 0 < r_mean <= r_p99 <= r_max <= 150
+    from dexmani_warp.tasks import SimCfg
+
+    r = mod.peaks("cap", "leap", 2, 3, "smooth", "cpu", SimCfg())  # [steps x worlds] samples each
+    assert r["contacts"].shape == r["rows"].shape == (6,)

@@ -400,6 +400,7 @@ def main(argv=None) -> int:
             "success_rate": s["successes"] / eps,
             "mean_angle": s["angle"] / eps,
             "exploded": int(s["exploded"]),
+            "row_overflow": int(s["row_overflow"]),  # (world, control step) pairs past SimCfg.njmax
             "minutes": prev["minutes"] + (time.time() - t_chunk) / 60,
         }
         curve.append(row)
@@ -408,7 +409,7 @@ def main(argv=None) -> int:
         if rank == 0:
             w = runner.logger.writer
             if w is not None:
-                for k in ("success_rate", "mean_angle", "exploded"):
+                for k in ("success_rate", "mean_angle", "exploded", "row_overflow"):
                     w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
             write_curve(out, curve)
             infos = {"curve": curve, "next_iter": next_it, "args": vars(args), "method": method}
@@ -458,7 +459,8 @@ def write_curve(out: str, curve: list[dict]) -> None:
     """curve.json and curve.csv (atomic)."""
     atomic_write(os.path.join(out, "curve.json"), json.dumps(curve, indent=1))
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(curve[0]))
+    fields = list(dict.fromkeys(k for row in curve for k in row))  # a resumed older curve lacks new columns
+    w = csv.DictWriter(buf, fieldnames=fields, restval="")
     w.writeheader()
     w.writerows(curve)
     atomic_write(os.path.join(out, "curve.csv"), buf.getvalue())

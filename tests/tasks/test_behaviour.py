@@ -197,24 +197,27 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
 
 def test_contact_gap_changes_the_work_not_the_physics():
     """Collision every substep: a contact found at a positive distance never becomes a constraint row
-    (MuJoCo's margin is 0, the solver reads the distance at the poses it was found at), so a 1 mm gap steps
-    exactly as the 5 mm one with fewer narrow-phase pairs (docs/tasks.md "Contact gap 1 mm")."""
+    (MuJoCo's margin is 0, the solver reads the distance at the poses it was found at), so the default gap
+    of 0.1 mm steps exactly as 1 mm (session H) and 5 mm (before) with fewer narrow-phase pairs (docs/tasks.md
+    "Contact gap 0.1 mm, box hulls")."""
     from dexmani_warp.tasks import SimCfg, make_env
 
-    wide, narrow = (
+    gaps = (0.005, 0.001, 1e-4)
+    envs = [
         make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(contact_gap=g))
-        for g in (0.005, 0.001)
-    )
+        for g in gaps
+    ]
     gen = torch.Generator().manual_seed(1)
-    pairs, rows = {0.005: 0, 0.001: 0}, 0
+    pairs, rows = [0] * len(gaps), 0
     for _ in range(6):
-        a = torch.rand(2, wide.num_actions, generator=gen) * 2 - 1
-        for env, g in ((wide, 0.005), (narrow, 0.001)):
+        a = torch.rand(2, envs[0].num_actions, generator=gen) * 2 - 1
+        for k, env in enumerate(envs):
             env.step(a)
-            pairs[g] += int(env._pipe.broad_phase_pair_count.numpy()[0])
-        rows += int(wide.solver.mjw_data.nefc.numpy().sum())
-    assert rows > 0 and pairs[0.001] < pairs[0.005]  # the fingers touched the cap; less narrow-phase work
-    assert (wide.joint_q - narrow.joint_q).abs().max() < 1e-6
+            pairs[k] += int(env._pipe.broad_phase_pair_count.numpy()[0])
+        rows += int(envs[0].solver.mjw_data.nefc.numpy().sum())
+    assert rows > 0 and pairs[0] > pairs[1] > pairs[2]  # the fingers touched the cap; less narrow-phase work
+    for env in envs[1:]:
+        assert (envs[0].joint_q - env.joint_q).abs().max() < 1e-6
 
 
 def test_solver_settings_reach_mujoco_warp(env_factory):
@@ -242,3 +245,22 @@ def test_unrolled_solver_loop_gives_the_same_physics(env_factory):
             env.step(torch.full((2, env.num_actions), 0.4))
         qs.append(env.joint_q.clone())
     assert torch.allclose(qs[0], qs[1], atol=1e-6)
+
+
+def test_constraint_row_overflow_is_counted():
+    """A world whose constraint rows outgrow ``SimCfg.njmax`` is counted per control step (stats and log);
+    with the default buffer none is."""
+    from dexmani_warp.tasks import SimCfg, make_env
+
+    tight = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(njmax=4))
+    roomy = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",))
+    gen = torch.Generator().manual_seed(1)
+    logged = 0.0
+    for _ in range(6):
+        a = torch.rand(2, tight.num_actions, generator=gen) * 2 - 1
+        logged += float(tight.step(a)[3]["log"]["/task/row_overflow"])
+        roomy.step(a)
+    over = tight.pop_episode_stats()["row_overflow"]
+    assert over > 0 and over == logged
+    assert roomy.pop_episode_stats()["row_overflow"] == 0
+    assert not tight._overflow.any()  # the bits are cleared after each control step

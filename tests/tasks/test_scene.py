@@ -1,4 +1,5 @@
-"""Scene construction options: lean colliders (the hand's capsules as convex hulls), CPU, N = 2."""
+"""Scene construction options: the hand's boxes (default) and capsules (lean colliders) as convex hulls, CPU,
+N = 2."""
 
 import newton
 import numpy as np
@@ -28,3 +29,21 @@ def test_lean_colliders_leave_no_capsule_and_select_the_lean_narrow_phase(env_fa
     np.testing.assert_allclose(lean.model.body_mass.numpy(), plain.model.body_mass.numpy())
     assert "support_map_lean" in lean._pipe.narrow_phase.narrow_phase_kernel.module.name
     assert "support_map_lean" not in plain._pipe.narrow_phase.narrow_phase_kernel.module.name
+
+
+def test_box_hulls_are_the_same_boxes(env_factory):
+    """``SimCfg.box_hulls`` (the default) swaps each hand box for an 8-vertex hull at the same pose: its
+    vertices are the box corners, masses and shape count unchanged; ``box_hulls=False`` keeps Newton boxes."""
+    hulls = env_factory("cap")
+    boxes = env_factory("cap", sim=SimCfg(box_hulls=False))
+    tb, th = boxes.model.shape_type.numpy(), hulls.model.shape_type.numpy()
+    box_ids = np.flatnonzero(tb == int(newton.GeoType.BOX))
+    assert len(box_ids) > 0 and int(newton.GeoType.BOX) not in th and hulls.model.shape_count == len(tb)
+    assert (th[box_ids] == int(newton.GeoType.CONVEX_MESH)).all()
+    np.testing.assert_allclose(hulls.model.body_mass.numpy(), boxes.model.body_mass.numpy())
+    np.testing.assert_allclose(hulls.model.shape_transform.numpy(), boxes.model.shape_transform.numpy())
+    half = boxes.model.shape_scale.numpy()[box_ids[0]]
+    verts = hulls.model.shape_source[box_ids[0]].vertices
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    assert len(verts) == 8
+    np.testing.assert_allclose(np.sort(verts, axis=0), np.sort(corners, axis=0), atol=1e-7)

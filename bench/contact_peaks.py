@@ -1,0 +1,86 @@
+"""Peak contacts and constraint rows per world, for sizing ``SimCfg.nconmax`` / ``njmax`` (DESIGN.md: "size
+nconmax/njmax from measured peak contacts").
+
+    python bench/contact_peaks.py --device cpu --envs 64 --steps 30          # every hand and task
+    python bench/contact_peaks.py --hands leap --tasks cap --envs 8192 --steps 50   # one pair on the GPU
+
+Each hand x task runs ``--envs`` worlds for ``--steps`` control steps under one of two action streams: uniform
+random joint targets, new every step (``violent``: fingers slam into the object, the most contacts this
+bench has seen) or low-pass filtered random targets (``smooth``, bench/dt_accuracy.py's). After every control
+step it reads each world's Newton contacts (what the solver is handed) and MuJoCo-Warp's constraint rows
+(``nefc``), and reports their mean, 99th percentile and maximum over worlds and steps against the buffers.
+A world that fills a buffer loses contacts or rows (MuJoCo-Warp warns), so the maxima should sit well below
+them.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+
+HANDS = ("leap", "allegro", "shadow", "xhand")
+TASKS = ("cap", "rotate", "faucet")
+
+
+def world_contacts(env) -> np.ndarray:
+    """[N] Newton rigid contacts per world (last collision pass) (a table contact counts for its world)."""
+    n = int(env._contacts.rigid_contact_count.numpy()[0])
+    sw = env.model.shape_world.numpy()
+    s0 = env._contacts.rigid_contact_shape0.numpy()[:n]
+    s1 = env._contacts.rigid_contact_shape1.numpy()[:n]
+    w = np.maximum(sw[s0], sw[s1])
+    return np.bincount(w[w >= 0], minlength=env.num_envs)
+
+
+def peaks(task: str, hand: str, n: int, steps: int, actions: str, device: str, sim) -> dict:
+    """{"contacts": [steps * n], "rows": [steps * n]} per world and control step."""
+    from dexmani_warp.tasks import make_env
+
+    env = make_env(task, hand, n, device, sim=sim, seed=0)
+    gen = torch.Generator(device=device).manual_seed(0)
+    a = torch.zeros(n, env.num_actions, device=device)
+    contacts, rows = [], []
+    for _ in range(steps):
+        noise = torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1
+        a = noise if actions == "violent" else (0.8 * a + 0.35 * noise).clamp(-1, 1)
+        env.step(a)
+        contacts.append(world_contacts(env))
+        rows.append(env.solver.mjw_data.nefc.numpy().copy())
+    return {"contacts": np.concatenate(contacts), "rows": np.concatenate(rows)}
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--hands", nargs="+", default=list(HANDS), choices=HANDS)
+    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    p.add_argument("--envs", type=int, default=64)
+    p.add_argument("--steps", type=int, default=30, help="control steps per hand x task")
+    p.add_argument("--actions", choices=("violent", "smooth"), default="violent")
+    p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    a = p.parse_args(argv)
+    torch.set_num_threads(1)
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+
+    sim = sim_cfg_from_strings(a.sim)
+    name = torch.cuda.get_device_name(a.device) if a.device.startswith("cuda") else "CPU"
+    print(f"device: {name} | {a.envs} worlds x {a.steps} control steps, {a.actions} actions | SimCfg {a.sim}")
+    print(
+        f"| hand | task | contacts mean | p99 | max (nconmax {sim.nconmax}) | rows mean | p99 | "
+        f"max (njmax {sim.njmax}) |\n|---|---|---|---|---|---|---|---|"
+    )
+    for hand in a.hands:
+        for task in a.tasks:
+            r = peaks(task, hand, a.envs, a.steps, a.actions, a.device, sim)
+            c, j = r["contacts"], r["rows"]
+            print(
+                f"| {hand} | {task} | {c.mean():.1f} | {np.percentile(c, 99):.0f} | {c.max()} | "
+                f"{j.mean():.1f} | {np.percentile(j, 99):.0f} | {j.max()} |",
+                flush=True,
+            )
+
+
+if __name__ == "__main__":
+    main()
