@@ -19,7 +19,7 @@
 #   OUT=$OUT bash scripts/gpu/session_i.sh confirm   the defaults' row again, then PPO on LEAP + cap (86 iterations)
 #                                                    with box hulls + gap 0, then the dt check of the defaults
 #   OUT=$OUT bash scripts/gpu/session_i.sh defaults  not run yet: the session-I defaults (gap 0.1 mm) against the
-#                                                    gap-0 row and session H, then their dt check
+#                                                    gap-0 row, a 0.01 mm gap and session H, then their dt check
 #   OUT=$OUT bash scripts/gpu/session_i.sh grid      every hand on cap and every task on LEAP at 8192 (defaults)
 #   OUT=$OUT bash scripts/gpu/session_i.sh <phase of session_g.sh> ...   anything else, logged to runs/gpu_i
 set -uo pipefail
@@ -30,6 +30,7 @@ H=box_hulls=false,iterations=5,contact_gap=0.001,$B  # the defaults of session H
 HULL0=box_hulls=true,iterations=5,contact_gap=0
 I0=$HULL0,njmax=128,nconmax=64  # as timed in session I (gap 0)
 I=box_hulls=true,iterations=5,contact_gap=0.0001,njmax=128,nconmax=64  # the defaults of session I
+I10=box_hulls=true,iterations=5,contact_gap=0.00001,njmax=128,nconmax=64  # a 0.01 mm gap (gap 0's pairs, CPU)
 export REF_SIM=${REF_SIM:-box_hulls=false,contact_gap=0.001,$B}
 phase=${1:-levers}; shift || true
 case "$phase" in
@@ -51,8 +52,8 @@ confirm)
   BENCH_S=${ACC_S:-110} bash "$G" accuracy "$I0"
   ;;
 defaults)  # ~7 min on a fresh machine (its first CUDA process also compiles, ~2 min); then `grid` (~4 min)
-  BENCH_S=${SWEEP_S:-300} bash "$G" sweep "$I" "$I0" "$H" "$I"
-  BENCH_S=${ACC_S:-110} bash "$G" accuracy "$I" "$I0"
+  BENCH_S=${SWEEP_S:-300} bash "$G" sweep "$I" "$I0" "$I10" "$H" "$I"
+  BENCH_S=${ACC_S:-130} bash "$G" accuracy "$I" "$I0" "$I10"
   ;;
 *) BENCH_S=${BENCH_S:-560} bash "$G" "$phase" "$@" ;;
 esac
