@@ -16,7 +16,8 @@ import numpy as np
 import warp as wp
 
 from .base import make_solver
-from .cfg import SimCfg
+from .cfg import SimCfg, sim_cfg_from_strings
+from .scene import meshify_boxes, meshify_capsules
 from .sensing import FingertipForces
 
 GRAVITY = 9.81
@@ -58,7 +59,13 @@ def fingertip_static_load(
     b.default_shape_cfg.mu = sim.friction
     r2w = wp.transform(wp.vec3(*spec.root_to_wrist[:3]), wp.quat(*spec.root_to_wrist[3:]))
     wrist = wp.transform(wp.vec3(0.0, 0.0, 0.3), wp.quat_identity())  # palm up: wrist +z = world +z
+    first_hand_shape = b.shape_count
     inst = add_hand(b, spec, xform=wp.transform_multiply(wrist, wp.transform_inverse(r2w)))
+    hand_shapes = range(first_hand_shape, b.shape_count)
+    if sim.lean_colliders:  # the hand's colliders as the task envs build them (tasks/scene.py)
+        meshify_capsules(b, hand_shapes)
+    if sim.box_hulls:
+        meshify_boxes(b, hand_shapes)
     m0 = b.finalize(device="cpu")
     s0 = m0.state()
     newton.eval_fk(m0, m0.joint_q, m0.joint_qd, s0)
@@ -120,13 +127,16 @@ def main(argv=None) -> None:
     p.add_argument("--slot", type=int, default=1, help="finger slot (0 thumb .. 4 little)")
     p.add_argument("--masses", type=float, nargs="+", default=[0.001, 0.005, 0.02, 0.1], help="kg")
     p.add_argument("--dt", type=float, default=SimCfg().dt)
+    p.add_argument("--settle", type=float, default=0.6, help="seconds simulated (mean over the last 0.1)")
+    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
     p.add_argument("--device", default="cpu")
     a = p.parse_args(argv)
     wp.config.quiet = True
-    print(f"hand={a.hand} slot={a.slot} dt={a.dt:.6f} device={a.device}")
+    sim = sim_cfg_from_strings([*a.sim, f"dt={a.dt!r}"])
+    print(f"hand={a.hand} slot={a.slot} dt={a.dt:.6f} settle={a.settle:g} s sim={a.sim} device={a.device}")
     print("mass [kg]  expected m·g [N]  measured [N]  std [N]  rel. error")
     for m in a.masses:
-        r = fingertip_static_load(a.hand, a.slot, m, sim=SimCfg(dt=a.dt), device=a.device)
+        r = fingertip_static_load(a.hand, a.slot, m, sim=sim, settle=a.settle, device=a.device)
         print(f"{m:9.4f}  {r.expected:16.4f}  {r.measured:12.4f}  {r.spread:7.4f}  {r.rel_error:10.3%}")
 
 

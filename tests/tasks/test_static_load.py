@@ -9,3 +9,13 @@ def test_static_load_on_leap_index_pad(mass):
     r = fingertip_static_load("leap", slot=1, mass=mass)
     assert r.rel_error < 0.03, r
     assert r.spread < 0.05 * r.expected, r
+
+
+def test_static_load_command_takes_settle_and_sim_overrides(capsys):
+    from dexmani_warp.tasks.static_load import main
+
+    main(["--hand", "leap", "--masses", "0.05", "--settle", "0.3", "--sim", "iterations=10", "njmax=64"])
+    out = capsys.readouterr().out
+    assert "settle=0.3 s" in out and "iterations=10" in out
+    row = out.strip().splitlines()[-1].split()
+    assert float(row[0]) == 0.05 and abs(float(row[2]) - 0.05 * 9.81) < 0.02  # measured ≈ m·g [N]
