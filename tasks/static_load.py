@@ -44,9 +44,11 @@ def fingertip_static_load(
     *,
     sim: SimCfg | None = None,
     settle: float = 0.6,
+    armature: float | None = None,
     device: str = "cpu",
 ) -> LoadResult:
-    """Rest ``mass`` kg on finger ``slot``'s pad and measure the sensed normal force (see module doc)."""
+    """Rest ``mass`` kg on finger ``slot``'s pad and measure the sensed normal force (see module doc);
+    ``armature`` [kg m²] replaces the hand metadata's on every hand joint (a probe of joint stability)."""
     from dexmani_warp.hands import add_hand, load_hand
 
     sim = sim or SimCfg()
@@ -62,6 +64,9 @@ def fingertip_static_load(
     first_hand_shape = b.shape_count
     inst = add_hand(b, spec, xform=wp.transform_multiply(wrist, wp.transform_inverse(r2w)))
     hand_shapes = range(first_hand_shape, b.shape_count)
+    if armature is not None:
+        for k in range(spec.num_dofs):
+            b.joint_armature[inst.dof_offset + k] = armature
     if sim.lean_colliders:  # the hand's colliders as the task envs build them (tasks/scene.py)
         meshify_capsules(b, hand_shapes)
     if sim.box_hulls:
@@ -129,14 +134,22 @@ def main(argv=None) -> None:
     p.add_argument("--dt", type=float, default=SimCfg().dt)
     p.add_argument("--settle", type=float, default=0.6, help="seconds simulated (mean over the last 0.1)")
     p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    p.add_argument(
+        "--armature", type=float, default=None, help="kg m² on every hand joint (default: metadata)"
+    )
     p.add_argument("--device", default="cpu")
     a = p.parse_args(argv)
     wp.config.quiet = True
     sim = sim_cfg_from_strings([*a.sim, f"dt={a.dt!r}"])
-    print(f"hand={a.hand} slot={a.slot} dt={a.dt:.6f} settle={a.settle:g} s sim={a.sim} device={a.device}")
+    print(
+        f"hand={a.hand} slot={a.slot} dt={a.dt:.6f} settle={a.settle:g} s sim={a.sim} armature={a.armature} "
+        f"device={a.device}"
+    )
     print("mass [kg]  expected m·g [N]  measured [N]  std [N]  rel. error")
     for m in a.masses:
-        r = fingertip_static_load(a.hand, a.slot, m, sim=sim, settle=a.settle, device=a.device)
+        r = fingertip_static_load(
+            a.hand, a.slot, m, sim=sim, settle=a.settle, armature=a.armature, device=a.device
+        )
         print(f"{m:9.4f}  {r.expected:16.4f}  {r.measured:12.4f}  {r.spread:7.4f}  {r.rel_error:10.3%}")
 
 
