@@ -27,7 +27,8 @@ import time
 
 import numpy as np
 import torch
-from timing import host_syncs, median_ms  # bench/timing.py (this folder is on sys.path when run as a script)
+from contact_peaks import world_contacts  # sibling modules (this folder is on sys.path when run as a script)
+from timing import host_syncs, median_ms
 
 
 def _graph(fn, device):
@@ -84,12 +85,7 @@ def main(argv=None) -> None:
     rows = contacts = None
     if hasattr(env.solver, "mjw_data"):
         rows = env.solver.mjw_data.nefc.numpy()
-        sw = env.model.shape_world.numpy()
-        s0 = env._contacts.rigid_contact_shape0.numpy()[:n_contacts]
-        s1 = env._contacts.rigid_contact_shape1.numpy()[:n_contacts]
-        # a contact with the table (world -1) belongs to the other shape's world
-        w = np.maximum(sw[s0], sw[s1])
-        contacts = np.bincount(w[w >= 0], minlength=a.envs)
+        contacts = world_contacts(env)
 
     def solver_step():
         env.solver.step(env._s0, env._s1, env.control, env._contacts, dt, observables=env.forces.observables)

@@ -16,6 +16,7 @@ import newton
 import numpy as np
 import torch
 import warp as wp
+from mujoco_warp import OverflowType
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
@@ -92,6 +93,7 @@ class DexRotationEnv(VecEnv):
         self._warm = t(self.solver.mjw_data.qacc_warmstart) if hasattr(self.solver, "mjw_data") else None
         # [N] int32 MuJoCo-Warp overflow bits per world (OR-ed by the substeps, zeroed every control step)
         self._overflow = t(self.solver.mjw_data.overflow) if hasattr(self.solver, "mjw_data") else None
+        self._nefc_overflow_bit = int(OverflowType.NEFC)
 
         # buffers
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -387,9 +389,7 @@ class DexRotationEnv(VecEnv):
         step (MuJoCo-Warp keeps the first ``njmax`` rows and drops the rest); clears the overflow bits."""
         if self._overflow is None:
             return torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
-        from mujoco_warp import OverflowType
-
-        over = (self._overflow & int(OverflowType.NEFC)) != 0
+        over = (self._overflow & self._nefc_overflow_bit) != 0
         self._overflow.zero_()
         return over
 
@@ -408,8 +408,6 @@ def _quiet_linesearch(solver) -> None:
     worlds at the cap). Other overflow warnings (contacts, constraint rows) stay."""
     opt = getattr(getattr(solver, "mjw_model", None), "opt", None)
     if opt is not None:
-        from mujoco_warp import OverflowType
-
         quiet = int(OverflowType.LS_ITERATIONS) | int(OverflowType.ITERATIONS)
         opt.warn_overflow = int(opt.warn_overflow) & ~quiet
 

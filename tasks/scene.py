@@ -125,16 +125,18 @@ def meshify_boxes(builder: newton.ModelBuilder, shapes) -> int:
 
     Same geometry, pose, mass and contact settings; returns how many were converted.
     """
-    import trimesh
+    boxes = [i for i in shapes if builder.shape_type[i] == newton.GeoType.BOX]
+    meshify_primitives(builder, boxes)
+    return len(boxes)
 
-    done = 0
-    for i in shapes:
-        if builder.shape_type[i] != newton.GeoType.BOX:
-            continue
-        sc = builder.shape_scale[i]  # half extents [m]
-        _set_convex_mesh(builder, i, trimesh.creation.box(extents=[2 * sc[0], 2 * sc[1], 2 * sc[2]]))
-        done += 1
-    return done
+
+def apply_hand_collider_options(builder: newton.ModelBuilder, shapes, sim) -> None:
+    """The hand's colliders (``shapes``) as ``sim`` (a ``SimCfg``) asks: capsules as hulls with
+    ``lean_colliders``, boxes as hulls with ``box_hulls``. Shared by the task scenes and the static load."""
+    if sim.lean_colliders:
+        meshify_capsules(builder, shapes)
+    if sim.box_hulls:
+        meshify_boxes(builder, shapes)
 
 
 def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
@@ -211,10 +213,7 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
         root = wp.transform_multiply(wrist, wp.transform_inverse(r2w))
         first_hand_shape = t.shape_count
         hands.append(add_hand(t, spec, xform=root))
-        if cfg.sim.lean_colliders:
-            meshify_capsules(t, range(first_hand_shape, t.shape_count))
-        if cfg.sim.box_hulls:
-            meshify_boxes(t, range(first_hand_shape, t.shape_count))
+        apply_hand_collider_options(t, range(first_hand_shape, t.shape_count), cfg.sim)
         placed.append(obj)
         main.replicate(t, int(count))
         wrists += [np.array(wrist, dtype=np.float32)] * int(count)

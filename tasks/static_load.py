@@ -17,7 +17,7 @@ import warp as wp
 
 from .base import make_solver
 from .cfg import SimCfg, sim_cfg_from_strings
-from .scene import meshify_boxes, meshify_capsules
+from .scene import apply_hand_collider_options
 from .sensing import FingertipForces
 
 GRAVITY = 9.81
@@ -67,10 +67,7 @@ def fingertip_static_load(
     if armature is not None:
         for k in range(spec.num_dofs):
             b.joint_armature[inst.dof_offset + k] = armature
-    if sim.lean_colliders:  # the hand's colliders as the task envs build them (tasks/scene.py)
-        meshify_capsules(b, hand_shapes)
-    if sim.box_hulls:
-        meshify_boxes(b, hand_shapes)
+    apply_hand_collider_options(b, hand_shapes, sim)  # the hand's colliders as the task envs build them
     m0 = b.finalize(device="cpu")
     s0 = m0.state()
     newton.eval_fk(m0, m0.joint_q, m0.joint_qd, s0)
