@@ -12,7 +12,8 @@ Prints the device, the configuration and, per (hand, task, N): control env-steps
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
 too, as in ``env.step``), physics env-steps/s,
 build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list
-(atomic write), with the (world, control step) pairs whose constraint rows overflowed ``njmax``.
+(atomic write), with ``row_overflow``: the (world, control step) pairs of the warm-up and timed steps whose
+constraint rows overflowed ``njmax``, plus the worlds that overflowed in the physics-only loop.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
     acts = [torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
     for k in range(warmup):
         env.step(acts[k % 8])
-    env.pop_episode_stats()
+    warm = env.pop_episode_stats()
     wp.synchronize()
     t = time.perf_counter()
     for k in range(steps):
@@ -57,6 +58,7 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
     wp.synchronize()
     phys = time.perf_counter() - t
     stats = env.pop_episode_stats()
+    phys_overflow = int(env.take_row_overflow().sum())  # worlds, over the physics-only loop
     sub = env.cfg.sim.substeps
     return {
         "hand": hand,
@@ -70,7 +72,8 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
         "ms_per_control_step": 1e3 * full / steps,
         "build_s": build,
         "exploded": int(stats["exploded"]),
-        "row_overflow": int(stats["row_overflow"]),
+        # (world, control step) pairs of the warm-up and timed steps, + worlds of the physics-only loop
+        "row_overflow": int(warm["row_overflow"] + stats["row_overflow"]) + phys_overflow,
         "sim": list(sim),
     }
 

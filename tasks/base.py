@@ -291,7 +291,7 @@ class DexRotationEnv(VecEnv):
         a = self.apply_actions(actions)
         self._simulate()
         self._step_ctr += 1
-        overflow = self._row_overflow()
+        overflow = self.take_row_overflow()
         self._sense()
         self._update_task_state(None)
         exploded = ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
@@ -384,7 +384,7 @@ class DexRotationEnv(VecEnv):
             {"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device
         )
 
-    def _row_overflow(self) -> torch.Tensor:
+    def take_row_overflow(self) -> torch.Tensor:
         """[N] bool: the world's constraint rows overflowed ``SimCfg.njmax`` in a substep of this control
         step (MuJoCo-Warp keeps the first ``njmax`` rows and drops the rest); clears the overflow bits."""
         if self._overflow is None:

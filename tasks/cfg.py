@@ -29,19 +29,20 @@ class SimCfg:
     cone: str = "elliptic"
     impratio: float = 10.0
     integrator: str = "implicitfast"
-    # constraint rows per world: peaks of at most 83 over every hand and task (bench/contact_peaks.py; 88 with
-    # collide_every=2), 82 at 8192 LEAP + cap worlds on the GPU; a world past it loses the extra rows and is
-    # counted (stats "row_overflow"); 200 until session I; a pyramid needs ~300
-    njmax: int = 128
+    # constraint rows per world: under random actions peaks of at most 83 over every hand and task
+    # (bench/contact_peaks.py; 88 with collide_every=2), 82 at 8192 LEAP + cap worlds on the GPU; but PPO on
+    # LEAP + cap overflowed 128 in 140 world-steps of 11.3 M (early training, session J), 200 in none. A world
+    # past it loses the extra rows and is counted (stats "row_overflow"); a pyramid needs ~300
+    njmax: int = 200
     # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds; mean 1-5
     # per world, 11-13 with collide_every=2); 100 until session I
     nconmax: int = 64
     # speculative detection distance [m]; Newton's narrow phase handles every shape pair whose grown AABBs
-    # overlap. None = 0.1 mm with a collision pass every substep, where a positive gap changes the work, not
+    # overlap. None = 0.01 mm with a collision pass every substep, where a positive gap changes the work, not
     # the physics (MuJoCo's margin is 0: a contact found at a positive distance never becomes a constraint
-    # row; 5 mm until session H, 1 mm in session H; exactly 0 loses touching contacts whose computed distance
-    # rounds above 0), and 5 mm with collide_every > 1, where it decides which contacts the substeps between
-    # passes see (docs/tasks.md "Contact gap 0.1 mm, box hulls")
+    # row; 5 mm until session H, 1 mm in session H, 0.1 mm in session I; exactly 0 loses touching contacts
+    # whose computed distance rounds above 0), and 5 mm with collide_every > 1, where it decides which
+    # contacts the substeps between passes see (docs/tasks.md "Contact gap 0.01 mm")
     contact_gap: float | None = None
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
     # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
@@ -73,7 +74,7 @@ class SimCfg:
         if int(self.collide_every) != self.collide_every or self.collide_every < 1:
             raise ValueError(f"SimCfg.collide_every: expected an integer >= 1, got {self.collide_every}")
         if self.contact_gap is None:
-            self.contact_gap = 1e-4 if self.collide_every == 1 else 0.005
+            self.contact_gap = 1e-5 if self.collide_every == 1 else 0.005
         if not self.contact_gap >= 0.0:
             raise ValueError(f"SimCfg.contact_gap: expected a distance >= 0 [m], got {self.contact_gap}")
         if not (self.tolerance > 0 and self.ls_tolerance > 0):

@@ -121,6 +121,11 @@ SHADOW = HandMeta(
     kp={"*": 5.0, "WRJ2": 30.0, "WRJ1": 30.0},
     kd={"*": 0.1, "WRJ2": 1.0, "WRJ1": 1.0},
     armature=1e-3,
+    # 0.05 rad inside the joints whose zero is a limit: a drive target on a limit makes these light links
+    # bounce off it (LFJ5 and THJ4 at ±0.5 rad/s at rest; the pad force chattered, docs/tasks.md static load)
+    default_q={
+        j: 0.05 for j in ("FFJ2", "FFJ1", "MFJ2", "MFJ1", "RFJ2", "RFJ1", "LFJ5", "LFJ2", "LFJ1", "THJ4")
+    },
     description="Shadow Dexterous Hand E3M5 (right), 24 joints (J1 not coupled), wrist kp 30, fingers kp 5",
 )
 

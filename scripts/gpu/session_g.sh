@@ -14,7 +14,7 @@
 #                                                         1/960) for the override sets V; REF_SIM=F=V,... gives
 #                                                         the reference (and the 1/240 row) its own settings
 #   OUT=$OUT bash scripts/gpu/session_g.sh train SIM ...  PPO on LEAP + cap with --sim SIM (resumes when a
-#                                                         checkpoint exists; ITERS, MINUTES), packs its curve
+#                                                         checkpoint exists; ITERS, MINUTES, SEED), packs its curve
 #   OUT=$OUT bash scripts/gpu/session_g.sh pyramid        sweep + train + accuracy of the pyramidal cone at
 #                                                         impratio 1 (njmax 300, collide_every=2), one call
 # Every phase packs $LOG into $OUT/logs.tgz when it ends.
@@ -61,10 +61,11 @@ accuracy)
   pack
   ;;
 train)
-  tag=$(echo "${*:-defaults}" | tr ' =,.' '____'); run=runs/cap_leap_ppo_g_$tag; resume=()  # one run per SIM
-  [ -f "$run/checkpoint.pt" ] && resume=(--resume)
+  tag=$(echo "${*:-defaults}" | tr ' =,.' '____')${SEED:+_seed$SEED}; run=runs/cap_leap_ppo_g_$tag  # one per SIM
+  resume=(); [ -f "$run/checkpoint.pt" ] && resume=(--resume)
   timeout "$(left)" python train/run.py --task cap --hand leap --method ppo --iterations "${ITERS:-60}" \
     --max-minutes "${MINUTES:-8}" --eval-envs 256 --save-every 5 --out "$run" --sim "$@" "${resume[@]}" \
+    --seed "${SEED:-0}" \
     > "$LOG/train_ppo_$tag.log" 2>&1
   cp "$run/curve.csv" "$LOG/curve_ppo_$tag.csv" 2>/dev/null
   cp "$run/eval.json" "$LOG/eval_ppo_$tag.json" 2>/dev/null

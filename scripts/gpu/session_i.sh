@@ -18,9 +18,10 @@
 #                                                    smaller buffers (the session's defaults), against session H
 #   OUT=$OUT bash scripts/gpu/session_i.sh confirm   the defaults' row again, then PPO on LEAP + cap (86 iterations)
 #                                                    with box hulls + gap 0, then the dt check of the defaults
-#   OUT=$OUT bash scripts/gpu/session_i.sh defaults  not run yet: the session-I defaults (gap 0.1 mm) against the
-#                                                    gap-0 row, a 0.01 mm gap and session H, then their dt check
-#   OUT=$OUT bash scripts/gpu/session_i.sh grid      every hand on cap and every task on LEAP at 8192 (defaults)
+#   OUT=$OUT bash scripts/gpu/session_i.sh defaults  (ran in session J) the session-I defaults (gap 0.1 mm) against
+#                                                    the gap-0 row, a 0.01 mm gap and session H, their dt check
+#   OUT=$OUT bash scripts/gpu/session_i.sh grid      every hand on cap and every task on LEAP at 8192 (defaults;
+#                                                    session_j.sh grid spells session J's settings out)
 #   OUT=$OUT bash scripts/gpu/session_i.sh <phase of session_g.sh> ...   anything else, logged to runs/gpu_i
 set -uo pipefail
 export LOG=${LOG:-runs/gpu_i}

@@ -198,11 +198,11 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
 def test_contact_gap_changes_the_work_not_the_physics():
     """Collision every substep: a contact found at a positive distance never becomes a constraint row
     (MuJoCo's margin is 0, the solver reads the distance at the poses it was found at), so the default gap
-    of 0.1 mm steps exactly as 1 mm (session H) and 5 mm (before) with fewer narrow-phase pairs (docs/tasks.md
-    "Contact gap 0.1 mm, box hulls")."""
+    of 0.01 mm steps exactly as 0.1 mm (session I), 1 mm (session H) and 5 mm (before) with fewer
+    narrow-phase pairs (docs/tasks.md "Contact gap 0.01 mm")."""
     from dexmani_warp.tasks import SimCfg, make_env
 
-    gaps = (0.005, 0.001, 1e-4)
+    gaps = (0.005, 0.001, 1e-4, 1e-5)
     envs = [
         make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(contact_gap=g))
         for g in gaps
@@ -215,7 +215,9 @@ def test_contact_gap_changes_the_work_not_the_physics():
             env.step(a)
             pairs[k] += int(env._pipe.broad_phase_pair_count.numpy()[0])
         rows += int(envs[0].solver.mjw_data.nefc.numpy().sum())
-    assert rows > 0 and pairs[0] > pairs[1] > pairs[2]  # the fingers touched the cap; less narrow-phase work
+    # the fingers touched the cap; less narrow-phase work
+    assert rows > 0 and pairs[0] > pairs[1] > pairs[2] >= pairs[3]
+    assert SimCfg().contact_gap == gaps[-1]
     for env in envs[1:]:
         assert (envs[0].joint_q - env.joint_q).abs().max() < 1e-6
 

@@ -73,7 +73,7 @@ def test_sim_overrides_from_the_command_line():
 def test_contact_gap_follows_collide_every_unless_given():
     from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
-    assert SimCfg().contact_gap == 1e-4  # a pass every substep: the gap changes the work, not the physics
+    assert SimCfg().contact_gap == 1e-5  # a pass every substep: the gap changes the work, not the physics
     assert SimCfg(collide_every=2).contact_gap == 0.005  # it decides what the substeps between passes see
     assert sim_cfg_from_strings(["collide_every=2", "contact_gap=0.002"]).contact_gap == 0.002
     with pytest.raises(ValueError, match="SimCfg.contact_gap"):

@@ -22,8 +22,25 @@ def test_static_load_command_takes_settle_sim_and_armature(capsys):
     assert float(row[0]) == 0.05 and abs(float(row[2]) - 0.05 * 9.81) < 0.02  # measured ≈ m·g [N]
 
 
-def test_shadow_pad_chatter_drops_with_a_larger_armature():
-    """docs/tasks.md: the Shadow index pad chatters under 0.1 kg at dt 1/240; armature 1e-2 steadies it."""
-    plain = fingertip_static_load("shadow", slot=1, mass=0.1)
-    heavy = fingertip_static_load("shadow", slot=1, mass=0.1, armature=0.01)
-    assert plain.spread > 0.1 * plain.expected and heavy.spread < plain.spread / 3, (plain, heavy)
+@pytest.mark.parametrize("slot", [0, 1])
+def test_shadow_pads_are_steady_once_the_default_pose_leaves_the_joint_limits(slot, monkeypatch):
+    """docs/tasks.md static load: with drive targets on the joint limits (LFJ5, THJ4, the J1/J2 zeros) the
+    light Shadow links bounce off them and the pad force chatters (std 0.19 N index, 1.0 N thumb, 0.1 kg);
+    the registry's default pose, 0.05 rad inside those limits, holds the load steadily."""
+    import dataclasses
+
+    import dexmani_warp.hands as hands
+
+    steady = fingertip_static_load("shadow", slot=slot, mass=0.1)
+    assert steady.rel_error < 0.015 and steady.spread < 0.01 * steady.expected, steady
+    real = hands.load_hand
+
+    def on_limits(name):
+        spec = real(name)
+        return dataclasses.replace(
+            spec, default_q=tuple(min(max(0.0, lo), hi) for lo, hi in zip(spec.joint_lower, spec.joint_upper))
+        )
+
+    monkeypatch.setattr(hands, "load_hand", on_limits)
+    chatter = fingertip_static_load("shadow", slot=slot, mass=0.1)
+    assert chatter.spread > 0.1 * chatter.expected, chatter
