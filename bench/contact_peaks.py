@@ -4,13 +4,15 @@ nconmax/njmax from measured peak contacts").
     python bench/contact_peaks.py --device cpu --envs 64 --steps 30          # every hand and task
     python bench/contact_peaks.py --hands leap --tasks cap --envs 8192 --steps 50   # one pair on the GPU
 
-Each hand x task runs ``--envs`` worlds for ``--steps`` control steps under one of two action streams: uniform
-random joint targets, new every step (``violent``: fingers slam into the object, the most contacts this
-bench has seen) or low-pass filtered random targets (``smooth``, bench/dt_accuracy.py's). After every control
+Each hand x task runs ``--envs`` worlds for ``--steps`` control steps under one of three action streams:
+uniform random joint targets, new every step (``violent``: fingers slam into the object), low-pass filtered
+random targets (``smooth``, bench/dt_accuracy.py's) or N(0, 0.8) clipped to [-1, 1], new every step (``ppo0``:
+PPO's first policy, init std 0.8; the most rows this bench has seen). After every control
 step it reads each world's Newton contacts (what the solver is handed) and MuJoCo-Warp's constraint rows
 (``nefc``), and reports their mean, 99th percentile and maximum over worlds and steps against the buffers.
 A world that fills a buffer loses contacts or rows (MuJoCo-Warp warns), so the maxima should sit well below
-them.
+them; the last column counts the (world, step) pairs past ``njmax``. PPO itself found more rows than any
+stream here (docs/tasks.md "Contact gap 0.01 mm"): a policy that grips is not random.
 """
 
 from __future__ import annotations
@@ -44,7 +46,10 @@ def peaks(task: str, hand: str, n: int, steps: int, actions: str, device: str, s
     contacts, rows = [], []
     for _ in range(steps):
         noise = torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1
-        a = noise if actions == "violent" else (0.8 * a + 0.35 * noise).clamp(-1, 1)
+        if actions == "ppo0":
+            a = (0.8 * torch.randn(n, env.num_actions, generator=gen, device=device)).clamp(-1, 1)
+        else:
+            a = noise if actions == "violent" else (0.8 * a + 0.35 * noise).clamp(-1, 1)
         env.step(a)
         contacts.append(world_contacts(env))
         rows.append(env.solver.mjw_data.nefc.numpy().copy())
@@ -57,7 +62,7 @@ def main(argv=None) -> None:
     p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     p.add_argument("--envs", type=int, default=64)
     p.add_argument("--steps", type=int, default=30, help="control steps per hand x task")
-    p.add_argument("--actions", choices=("violent", "smooth"), default="violent")
+    p.add_argument("--actions", choices=("violent", "smooth", "ppo0"), default="violent")
     p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
     a = p.parse_args(argv)
@@ -69,7 +74,7 @@ def main(argv=None) -> None:
     print(f"device: {name} | {a.envs} worlds x {a.steps} control steps, {a.actions} actions | SimCfg {a.sim}")
     print(
         f"| hand | task | contacts mean | p99 | max (nconmax {sim.nconmax}) | rows mean | p99 | "
-        f"max (njmax {sim.njmax}) |\n|---|---|---|---|---|---|---|---|"
+        f"max (njmax {sim.njmax}) | over njmax |\n|---|---|---|---|---|---|---|---|---|"
     )
     for hand in a.hands:
         for task in a.tasks:
@@ -77,7 +82,7 @@ def main(argv=None) -> None:
             c, j = r["contacts"], r["rows"]
             print(
                 f"| {hand} | {task} | {c.mean():.1f} | {np.percentile(c, 99):.0f} | {c.max()} | "
-                f"{j.mean():.1f} | {np.percentile(j, 99):.0f} | {j.max()} |",
+                f"{j.mean():.1f} | {np.percentile(j, 99):.0f} | {j.max()} | {int((j > sim.njmax).sum())} |",
                 flush=True,
             )
 

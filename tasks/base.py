@@ -385,8 +385,9 @@ class DexRotationEnv(VecEnv):
         )
 
     def take_row_overflow(self) -> torch.Tensor:
-        """[N] bool: the world's constraint rows overflowed ``SimCfg.njmax`` in a substep of this control
-        step (MuJoCo-Warp keeps the first ``njmax`` rows and drops the rest); clears the overflow bits."""
+        """[N] bool: the world's constraint rows overflowed ``SimCfg.njmax`` in a substep since the last call
+        (``env.step`` calls it every control step; MuJoCo-Warp keeps the first ``njmax`` rows and drops the
+        rest); clears the overflow bits."""
         if self._overflow is None:
             return torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
         over = (self._overflow & self._nefc_overflow_bit) != 0

@@ -29,10 +29,10 @@ class SimCfg:
     cone: str = "elliptic"
     impratio: float = 10.0
     integrator: str = "implicitfast"
-    # constraint rows per world: under random actions peaks of at most 83 over every hand and task
-    # (bench/contact_peaks.py; 88 with collide_every=2), 82 at 8192 LEAP + cap worlds on the GPU; but PPO on
-    # LEAP + cap overflowed 128 in 140 world-steps of 11.3 M (early training, session J), 200 in none. A world
-    # past it loses the extra rows and is counted (stats "row_overflow"); a pyramid needs ~300
+    # constraint rows per world: under random actions peaks of at most 83 over every hand and task on the CPU
+    # (bench/contact_peaks.py, 64 worlds; 88 with collide_every=2), but 128 overflowed in every GPU throughput
+    # run at 8192 worlds and in 140 world-steps of 11.3 M in PPO on LEAP + cap (session J); 200 in none. A
+    # world past it loses the extra rows and is counted (stats "row_overflow"); a pyramid needs ~300
     njmax: int = 200
     # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds; mean 1-5
     # per world, 11-13 with collide_every=2); 100 until session I

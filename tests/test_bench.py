@@ -132,8 +132,11 @@ def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     out = capsys.readouterr().out
     assert "max (njmax 150)" in out and "max (nconmax 64)" in out
     row = next(r for r in out.splitlines() if r.startswith("| leap | cap |"))
-    c_mean, c_p99, c_max, r_mean, r_p99, r_max = (float(x) for x in row.split("|")[3:9])
-    assert 0 <= c_mean <= c_p99 <= c_max and 0 < r_mean <= r_p99 <= r_max <= 150
+    c_mean, c_p99, c_max, r_mean, r_p99, r_max, over = (float(x) for x in row.split("|")[3:10])
+    assert 0 <= c_mean <= c_p99 <= c_max and 0 < r_mean <= r_p99 <= r_max <= 150 and over == 0
+    mod.main([*args, "--sim", "njmax=2", "--actions", "ppo0"])  # a 2-row buffer: every touch is past it
+    row = next(r for r in capsys.readouterr().out.splitlines() if r.startswith("| leap | cap |"))
+    assert float(row.split("|")[9]) > 0
     from dexmani_warp.tasks import SimCfg
 
     r = mod.peaks("cap", "leap", 2, 3, "smooth", "cpu", SimCfg())  # [steps x worlds] samples each
