@@ -127,6 +127,8 @@ def hand_metadata(robot: Robot, meta: HandMeta) -> tuple[dict, dict]:
         "damping": kd,
         "effort_limit": effort,
         "armature": arm,
+        "limit_ke": [float(meta.limit_ke)] * len(names),
+        "limit_kd": [float(meta.limit_kd)] * len(names),
         "fingertip_bodies": tips,
         "fingertip_offsets": offsets,
         "tactile_bodies": tactile,
@@ -218,6 +220,8 @@ def meta_from_args(args: argparse.Namespace) -> HandMeta:
         kp=args.kp if args.kp is not None else (base.kp if base else 3.0),
         kd=args.kd if args.kd is not None else (base.kd if base else 0.1),
         armature=args.armature if args.armature is not None else (base.armature if base else 1e-3),
+        limit_ke=args.limit_ke if args.limit_ke is not None else (base.limit_ke if base else 1e4),
+        limit_kd=args.limit_kd if args.limit_kd is not None else (base.limit_kd if base else 10.0),
         effort=args.effort if args.effort is not None else (base.effort if base else None),
         tactile=tactile,
         default_q=default_q,
@@ -261,6 +265,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--kp", type=float, help="drive stiffness for all joints [N·m/rad] (default 3)")
     p.add_argument("--kd", type=float, help="drive damping for all joints [N·m·s/rad] (default 0.1)")
     p.add_argument("--armature", type=float, help="joint armature [kg·m²] (default 1e-3)")
+    p.add_argument(
+        "--limit-ke", type=float, help="joint-limit stiffness for all joints [N·m/rad] (default 1e4)"
+    )
+    p.add_argument(
+        "--limit-kd", type=float, help="joint-limit damping for all joints [N·m·s/rad] (default 10)"
+    )
     p.add_argument(
         "--effort", type=float, help="effort limit for all joints [N·m] (default: URDF <limit effort>)"
     )

@@ -114,6 +114,8 @@ def load_hand(name_or_path: str) -> HandSpec:
         tactile_bodies=tuple(tuple(str(b) for b in tactile_md.get(s, ())) for s in FINGER_SLOTS),
         root_to_wrist=_floats(md, "root_to_wrist", path, 7),
         mimic=mimic,
+        limit_ke=_floats(md, "limit_ke", path, d) if "limit_ke" in md else None,
+        limit_kd=_floats(md, "limit_kd", path, d) if "limit_kd" in md else None,
     )
 
 
@@ -132,7 +134,8 @@ def add_hand(
     self_collisions: bool = False,
 ) -> HandInstance:
     """Add ``spec``'s USD to a `newton.ModelBuilder` (fixed base unless ``floating``), with PD position
-    drives, armature and effort limits from the metadata, and joint_q = target = ``default_q``.
+    drives, armature, effort limits and joint-limit gains from the metadata, and joint_q = target =
+    ``default_q``.
 
     Shapes take the builder's ``default_shape_cfg`` (set its ``gap`` to ~0.01 m). ``label`` replaces the
     USD root path in the labels of the new bodies, joints and shapes. Returns the builder indices.
@@ -169,6 +172,10 @@ def add_hand(
         builder.joint_target_ke[d] = spec.stiffness[k]
         builder.joint_target_kd[d] = spec.damping[k]
         builder.joint_armature[d] = spec.armature[k]
+        if spec.limit_ke is not None:
+            builder.joint_limit_ke[d] = spec.limit_ke[k]
+        if spec.limit_kd is not None:
+            builder.joint_limit_kd[d] = spec.limit_kd[k]
         builder.joint_effort_limit[d] = spec.effort_limit[k]
         builder.joint_target_mode[d] = int(
             newton.JointTargetMode.POSITION if spec.stiffness[k] > 0 else newton.JointTargetMode.NONE

@@ -38,7 +38,8 @@ class HandMeta:
     ``fingertips``/``pad_offsets``/``tactile`` map slot name -> link / pad point [m, fingertip frame] /
     tactile links; ``wrist_link`` + ``wrist_pose`` (px, py, pz, qx, qy, qz, qw) place the wrist frame in that
     link's frame; ``default_q`` maps joint -> rad (others: 0 clipped to the limits); gains per joint or one
-    float for all (a dict may hold a ``"*"`` default); ``effort`` overrides the URDF effort limits [N·m].
+    float for all (a dict may hold a ``"*"`` default); ``limit_ke``/``limit_kd`` are the joint-limit gains
+    of every joint; ``effort`` overrides the URDF effort limits [N·m].
     """
 
     name: str
@@ -50,6 +51,10 @@ class HandMeta:
     kp: float | dict[str, float]
     kd: float | dict[str, float]
     armature: float = 1e-3
+    # joint-limit stiffness [N·m/rad] and damping [N·m·s/rad] (Newton's defaults); a light link at dt 1/240
+    # bounces off a limit this stiff (docs/tasks.md "The Shadow chatter and its cause")
+    limit_ke: float = 1e4
+    limit_kd: float = 10.0
     effort: float | None = None
     tactile: dict[str, tuple[str, ...]] = field(default_factory=dict)
     default_q: dict[str, float] = field(default_factory=dict)
@@ -121,6 +126,8 @@ SHADOW = HandMeta(
     kp={"*": 5.0, "WRJ2": 30.0, "WRJ1": 30.0},
     kd={"*": 0.1, "WRJ2": 1.0, "WRJ1": 1.0},
     armature=1e-3,
+    limit_ke=1e3,  # with Newton's 1e4 / 10 the open hand's J4 joints bounced on their limits at 0.3 rad/s
+    limit_kd=3.0,
     # 0.05 rad inside the joints whose zero is a limit: a drive target on a limit makes these light links
     # bounce off it (LFJ5 and THJ4 at ±0.5 rad/s at rest; the pad force chattered, docs/tasks.md static load)
     default_q={

@@ -42,6 +42,10 @@ class HandSpec:
     root_to_wrist: tuple[float, ...]
     mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict, compare=False, hash=False)
     """Follower joint -> (leader joint, offset rad, multiplier): coupled joints, not driven by actions."""
+    limit_ke: tuple[float, ...] | None = None
+    """Joint-limit stiffness [N·m/rad] per joint; None (a USD written before session J): Newton's default."""
+    limit_kd: tuple[float, ...] | None = None
+    """Joint-limit damping [N·m·s/rad] per joint; None: Newton's default."""
 
     def __post_init__(self) -> None:
         d = len(self.joint_names)
@@ -55,6 +59,11 @@ class HandSpec:
             "armature",
         ):
             if len(getattr(self, f)) != d:
+                raise ValueError(
+                    f"HandSpec {self.name!r}: {f} has {len(getattr(self, f))} entries, expected {d}"
+                )
+        for f in ("limit_ke", "limit_kd"):
+            if getattr(self, f) is not None and len(getattr(self, f)) != d:
                 raise ValueError(
                     f"HandSpec {self.name!r}: {f} has {len(getattr(self, f))} entries, expected {d}"
                 )

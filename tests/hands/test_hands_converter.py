@@ -244,6 +244,10 @@ def test_cli_converts_and_reports_errors(tmp_path, capsys):
             "0",
             "--kp",
             "4",
+            "--limit-ke",
+            "500",
+            "--limit-kd",
+            "2",
             "--default-q",
             "j1=0.2",
         ]
@@ -251,6 +255,7 @@ def test_cli_converts_and_reports_errors(tmp_path, capsys):
     assert rc == 0 and out.exists()
     spec = load_hand(str(out))
     assert spec.stiffness == (4.0,) and spec.default_q == pytest.approx((0.2,))
+    assert spec.limit_ke == (500.0,) and spec.limit_kd == (2.0,)
     assert spec.root_to_wrist == pytest.approx((0, 0, 0.01, 0, 0, 0, 1))
     bad = tmp_path / "bad.usda"
     rc = convert_urdf.main([str(urdf), "--out", str(bad), "--fingertips", "index=nope"])

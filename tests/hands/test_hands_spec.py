@@ -70,6 +70,9 @@ def test_load_hand_errors_name_the_file_and_field(tmp_path):
     broken.write_text(text.replace('"if_ds", "mf_ds"', '"if_dsx", "mf_ds"'))
     with pytest.raises(ValueError, match="names body 'if_dsx'"):
         load_hand(str(broken))
+    old = tmp_path / "old.usda"  # written before the limit gains: Newton's defaults stay
+    old.write_text(text.replace("double[] limit_ke", "double[] unused_ke"))
+    assert load_hand(str(old)).limit_ke is None and load_hand(str(old)).limit_kd == load_hand("leap").limit_kd
 
 
 def test_add_hand_indices_labels_and_drives_with_two_hands(leap):
@@ -92,6 +95,8 @@ def test_add_hand_indices_labels_and_drives_with_two_hands(leap):
     np.testing.assert_allclose(m.joint_target_kd.numpy()[d], leap.damping, rtol=1e-6)
     np.testing.assert_allclose(m.joint_armature.numpy()[d], leap.armature, rtol=1e-6)
     np.testing.assert_allclose(m.joint_effort_limit.numpy()[d], leap.effort_limit, rtol=1e-6)
+    np.testing.assert_allclose(m.joint_limit_ke.numpy()[d], leap.limit_ke, rtol=1e-6)
+    np.testing.assert_allclose(m.joint_limit_kd.numpy()[d], leap.limit_kd, rtol=1e-6)
     assert set(m.joint_target_mode.numpy()[d].tolist()) == {int(newton.JointTargetMode.POSITION)}
     s = m.state()
     newton.eval_fk(m, m.joint_q, m.joint_qd, s)

@@ -266,3 +266,34 @@ def test_constraint_row_overflow_is_counted():
     assert over > 0 and over == logged
     assert roomy.pop_episode_stats()["row_overflow"] == 0
     assert not tight._overflow.any()  # the bits are cleared after each control step
+
+
+@pytest.mark.parametrize("stiff", [False, True])
+def test_shadow_open_hand_rests_on_its_joint_limits(stiff, monkeypatch):
+    """Actions of -1 put every target on a lower limit. With Newton's limit gains (1e4 N·m/rad, 10 N·m·s/rad)
+    the Shadow's J4 joints bounce there at 0.1-0.3 rad/s; the metadata's 1e3 / 3 hold them (docs/tasks.md
+    "The Shadow chatter and its cause")."""
+    import dataclasses
+
+    from dexmani_warp.tasks import make_env
+
+    import dexmani_warp.hands as hands
+
+    if stiff:
+        real = hands.load_hand
+        monkeypatch.setattr(
+            hands,
+            "load_hand",
+            lambda name: dataclasses.replace(
+                real(name), limit_ke=(1e4,) * real(name).num_dofs, limit_kd=(10.0,) * real(name).num_dofs
+            ),
+        )
+    env = make_env("cap", "shadow", 2, "cpu", seed=0)
+    a = -torch.ones(2, env.num_actions)
+    speed = []
+    for k in range(30):
+        env.step(a)
+        if k >= 20:
+            speed.append(float(env.joint_qd.abs().max()))
+    # stiff limits keep bouncing (0.10-0.16 rad/s in every step); soft ones settle (0.04 falling to 0.003)
+    assert (min(speed) > 0.05) if stiff else (max(speed) < 0.1 and min(speed) < 0.01), speed

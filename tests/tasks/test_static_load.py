@@ -24,9 +24,10 @@ def test_static_load_command_takes_settle_sim_and_armature(capsys):
 
 @pytest.mark.parametrize("slot", [0, 1])
 def test_shadow_pads_are_steady_once_the_default_pose_leaves_the_joint_limits(slot, monkeypatch):
-    """docs/tasks.md static load: with drive targets on the joint limits (LFJ5, THJ4, the J1/J2 zeros) the
-    light Shadow links bounce off them and the pad force chatters (std 0.19 N index, 1.0 N thumb, 0.1 kg);
-    the registry's default pose, 0.05 rad inside those limits, holds the load steadily."""
+    """docs/tasks.md static load: with drive targets on the joint limits (LFJ5, THJ4, the J1/J2 zeros) and
+    Newton's stiff limits (1e4 N·m/rad, 10 N·m·s/rad) the light Shadow links bounce off them and the pad force
+    chatters (std 0.19 N index, 1.0 N thumb, 0.1 kg); the registry's default pose, 0.05 rad inside those
+    limits, and its softer limits hold the load steadily."""
     import dataclasses
 
     import dexmani_warp.hands as hands
@@ -37,9 +38,9 @@ def test_shadow_pads_are_steady_once_the_default_pose_leaves_the_joint_limits(sl
 
     def on_limits(name):
         spec = real(name)
-        return dataclasses.replace(
-            spec, default_q=tuple(min(max(0.0, lo), hi) for lo, hi in zip(spec.joint_lower, spec.joint_upper))
-        )
+        q0 = tuple(min(max(0.0, lo), hi) for lo, hi in zip(spec.joint_lower, spec.joint_upper))
+        d = spec.num_dofs
+        return dataclasses.replace(spec, default_q=q0, limit_ke=(1e4,) * d, limit_kd=(10.0,) * d)
 
     monkeypatch.setattr(hands, "load_hand", on_limits)
     chatter = fingertip_static_load("shadow", slot=slot, mass=0.1)
