@@ -126,7 +126,7 @@ SHADOW = HandMeta(
     kp={"*": 5.0, "WRJ2": 30.0, "WRJ1": 30.0},
     kd={"*": 0.1, "WRJ2": 1.0, "WRJ1": 1.0},
     armature=1e-3,
-    limit_ke=1e3,  # with Newton's 1e4 / 10 the open hand's J4 joints bounced on their limits at 0.3 rad/s
+    limit_ke=1e3,  # with Newton's 1e4 / 10 the open hand's joints bounced on their limits (0.1-0.3 rad/s)
     limit_kd=3.0,
     # 0.05 rad inside the joints whose zero is a limit: a drive target on a limit makes these light links
     # bounce off it (LFJ5 and THJ4 at ±0.5 rad/s at rest; the pad force chattered, docs/tasks.md static load)
