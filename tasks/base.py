@@ -94,6 +94,7 @@ class DexRotationEnv(VecEnv):
         # [N] int32 MuJoCo-Warp overflow bits per world (OR-ed by the substeps, zeroed every control step)
         self._overflow = t(self.solver.mjw_data.overflow) if hasattr(self.solver, "mjw_data") else None
         self._nefc_overflow_bit = int(OverflowType.NEFC)
+        self._nefc = t(self.solver.mjw_data.nefc) if hasattr(self.solver, "mjw_data") else None  # [N] rows
 
         # buffers
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -110,8 +111,9 @@ class DexRotationEnv(VecEnv):
         self._gen = torch.Generator(device=dev).manual_seed(cfg.seed)
         self._step_ctr = torch.zeros(1, dtype=torch.int32, device=dev)
         # finished episodes, their successes and angle sum; worlds that exploded; (world, control step) pairs
-        # whose constraint rows overflowed SimCfg.njmax (MuJoCo-Warp dropped the rows past it)
-        keys = ("episodes", "successes", "angle", "exploded", "row_overflow")
+        # whose constraint rows overflowed SimCfg.njmax (MuJoCo-Warp dropped the rows past it); the most rows
+        # a world needed at the end of a control step (a max, not a sum: sizes njmax)
+        keys = ("episodes", "successes", "angle", "exploded", "row_overflow", "rows_peak")
         self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
         self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
@@ -310,6 +312,8 @@ class DexRotationEnv(VecEnv):
         self.stats["angle"] += (torch.nan_to_num(self.theta_max) * d).sum()
         self.stats["exploded"] += exploded.float().sum()
         self.stats["row_overflow"] += overflow.float().sum()
+        if self._nefc is not None:
+            torch.maximum(self.stats["rows_peak"], self._nefc.amax().float(), out=self.stats["rows_peak"])
         self.last_success = torch.where(dones, success, self.last_success)
         self.last_episode_angle = torch.where(
             dones, torch.nan_to_num(self.theta_max), self.last_episode_angle

@@ -279,13 +279,19 @@ def evaluate(policy, train_env, task: str, hand: str, split: str, num_envs: int,
 
 
 def _all_sum(stats: dict[str, float], device: str, distributed: bool) -> dict[str, float]:
-    """Episode totals summed over all ranks (identity in one process)."""
+    """Episode totals summed over all ranks, peaks (``*_peak``) their maximum (identity in one process)."""
     if not distributed:
         return stats
-    keys = sorted(stats)
-    t = torch.tensor([stats[k] for k in keys], dtype=torch.float64, device=device)
-    torch.distributed.all_reduce(t)
-    return dict(zip(keys, t.tolist(), strict=True))
+    out = {}
+    for op, keys in (
+        (torch.distributed.ReduceOp.SUM, [k for k in sorted(stats) if not k.endswith("_peak")]),
+        (torch.distributed.ReduceOp.MAX, [k for k in sorted(stats) if k.endswith("_peak")]),
+    ):
+        if keys:
+            t = torch.tensor([stats[k] for k in keys], dtype=torch.float64, device=device)
+            torch.distributed.all_reduce(t, op=op)
+            out.update(zip(keys, t.tolist(), strict=True))
+    return out
 
 
 def _from_rank0(n: int, device: str, distributed: bool) -> int:
@@ -401,6 +407,7 @@ def main(argv=None) -> int:
             "mean_angle": s["angle"] / eps,
             "exploded": int(s["exploded"]),
             "row_overflow": int(s["row_overflow"]),  # (world, control step) pairs past SimCfg.njmax
+            "rows_peak": int(s["rows_peak"]),  # most constraint rows of a world at a control step's end
             "minutes": prev["minutes"] + (time.time() - t_chunk) / 60,
         }
         curve.append(row)
@@ -409,7 +416,7 @@ def main(argv=None) -> int:
         if rank == 0:
             w = runner.logger.writer
             if w is not None:
-                for k in ("success_rate", "mean_angle", "exploded", "row_overflow"):
+                for k in ("success_rate", "mean_angle", "exploded", "row_overflow", "rows_peak"):
                     w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
             write_curve(out, curve)
             infos = {"curve": curve, "next_iter": next_it, "args": vars(args), "method": method}

@@ -12,7 +12,8 @@
 #                                                  j (gap 0.01 mm, 128/64), h (session H), hulls (box hulls,
 #                                                  1 mm, 200/100); SEED=k for another seed
 #   OUT=$OUT bash scripts/gpu/session_j.sh next    not run yet: the defaults (njmax 200) against njmax 128 and
-#                                                  160 at 8192, then PPO of the defaults
+#                                                  160 and tolerance 1e-4 at 8192, the dt check of two of them
+#   OUT=$OUT bash scripts/gpu/session_j.sh next_ppo  not run yet: PPO of the defaults (rows_peak in its curve)
 set -uo pipefail
 G="$(dirname "$0")/session_g.sh"
 I=box_hulls=true,iterations=5,contact_gap=0.0001,njmax=128,nconmax=64  # the defaults of session I
@@ -38,10 +39,13 @@ ppo)
   esac
   LOG=${LOG:-$L} BENCH_S=${TRAIN_S:-330} ITERS=${ITERS:-86} MINUTES=${MINUTES:-3} bash "$G" train ${S//,/ }
   ;;
-next)  # ~9 min on a warm machine
+next)  # ~5 min on a warm machine: the defaults against 128 / 160 rows and a looser solver tolerance
   LOG=${LOG:-runs/gpu_k} BENCH_S=${SWEEP_S:-200} bash "$G" sweep "$J" "$J128" \
-    "${J/njmax=200/njmax=160}" "$J" "$J128"
+    "${J/njmax=200/njmax=160}" "$J,tolerance=1e-4" "$J"
+  LOG=${LOG:-runs/gpu_k} BENCH_S=${ACC_S:-150} bash "$G" accuracy "$J" "$J,tolerance=1e-4"
+  ;;
+next_ppo)  # ~4 min: PPO on the defaults; its curve's rows_peak column sizes njmax from training
   LOG=${LOG:-runs/gpu_k} BENCH_S=${TRAIN_S:-300} ITERS=86 MINUTES=3 bash "$G" train ${J//,/ }
   ;;
-*) echo "usage: session_j.sh {gap|grid|ppo j|h|hulls|SIM|next}"; exit 2 ;;
+*) echo "usage: session_j.sh {gap|grid|ppo j|h|hulls|SIM|next|next_ppo}"; exit 2 ;;
 esac

@@ -251,7 +251,7 @@ def test_unrolled_solver_loop_gives_the_same_physics(env_factory):
 
 def test_constraint_row_overflow_is_counted():
     """A world whose constraint rows outgrow ``SimCfg.njmax`` is counted per control step (stats and log);
-    with the default buffer none is."""
+    with the default buffer none is; ``rows_peak`` is the most rows a world needed."""
     from dexmani_warp.tasks import SimCfg, make_env
 
     tight = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(njmax=4))
@@ -262,10 +262,13 @@ def test_constraint_row_overflow_is_counted():
         a = torch.rand(2, tight.num_actions, generator=gen) * 2 - 1
         logged += float(tight.step(a)[3]["log"]["/task/row_overflow"])
         roomy.step(a)
-    over = tight.pop_episode_stats()["row_overflow"]
-    assert over > 0 and over == logged
-    assert roomy.pop_episode_stats()["row_overflow"] == 0
+    stats = tight.pop_episode_stats()
+    assert stats["row_overflow"] > 0 and stats["row_overflow"] == logged
+    assert stats["rows_peak"] > 4  # MuJoCo-Warp reports the rows a world asked for, past the cap
+    roomy_stats = roomy.pop_episode_stats()
+    assert roomy_stats["row_overflow"] == 0 and 0 < roomy_stats["rows_peak"] <= roomy.cfg.sim.njmax
     assert not tight._overflow.any()  # the bits are cleared after each control step
+    assert tight.pop_episode_stats()["rows_peak"] == 0  # a peak since the last pop
 
 
 @pytest.mark.parametrize("stiff", [False, True])
