@@ -90,11 +90,12 @@ class DexRotationEnv(VecEnv):
         self.world_object = torch.tensor(sc.world_object, dtype=torch.long, device=dev)
         self.art_per_world = self.model.articulation_count // n
         self._art_mask = torch.zeros(self.model.articulation_count, dtype=torch.bool, device=dev)
-        self._warm = t(self.solver.mjw_data.qacc_warmstart) if hasattr(self.solver, "mjw_data") else None
+        mjw = getattr(self.solver, "mjw_data", None)  # MuJoCo-Warp's Data (None for other solvers)
+        self._warm = t(mjw.qacc_warmstart) if mjw is not None else None
         # [N] int32 MuJoCo-Warp overflow bits per world (OR-ed by the substeps, zeroed every control step)
-        self._overflow = t(self.solver.mjw_data.overflow) if hasattr(self.solver, "mjw_data") else None
+        self._overflow = t(mjw.overflow) if mjw is not None else None
         self._nefc_overflow_bit = int(OverflowType.NEFC)
-        self._nefc = t(self.solver.mjw_data.nefc) if hasattr(self.solver, "mjw_data") else None  # [N] rows
+        self._nefc = t(mjw.nefc) if mjw is not None else None  # [N] constraint rows per world
 
         # buffers
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -293,7 +294,7 @@ class DexRotationEnv(VecEnv):
         a = self.apply_actions(actions)
         self._simulate()
         self._step_ctr += 1
-        overflow = self.take_row_overflow()
+        overflow = self.take_row_overflow().float().sum()  # worlds past njmax in this control step
         self._sense()
         self._update_task_state(None)
         exploded = ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
@@ -311,7 +312,7 @@ class DexRotationEnv(VecEnv):
         self.stats["successes"] += (success.float() * d).sum()
         self.stats["angle"] += (torch.nan_to_num(self.theta_max) * d).sum()
         self.stats["exploded"] += exploded.float().sum()
-        self.stats["row_overflow"] += overflow.float().sum()
+        self.stats["row_overflow"] += overflow
         if self._nefc is not None:
             torch.maximum(self.stats["rows_peak"], self._nefc.amax().float(), out=self.stats["rows_peak"])
         self.last_success = torch.where(dones, success, self.last_success)
@@ -325,7 +326,7 @@ class DexRotationEnv(VecEnv):
                 "/task/contacts": self.contact.float().sum(-1).mean(),
                 "/task/successes": success.float().sum(),  # success events per step
                 "/task/exploded": exploded.float().sum(),
-                "/task/row_overflow": overflow.float().sum(),
+                "/task/row_overflow": overflow,
             }
         )
         self.last_action = a
@@ -399,7 +400,8 @@ class DexRotationEnv(VecEnv):
         return over
 
     def pop_episode_stats(self) -> dict[str, float]:
-        """Finished-episode totals since the last call (one host sync), then zero them."""
+        """Finished-episode totals and the other stats (``rows_peak`` a maximum) since the last call (one
+        host sync), then zero them."""
         out = {k: float(v) for k, v in self.stats.items()}
         for v in self.stats.values():
             v.zero_()
