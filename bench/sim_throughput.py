@@ -11,9 +11,12 @@
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
 too, as in ``env.step``), physics env-steps/s,
-build seconds, the number of exploded worlds and the settings. ``--out`` appends the rows to a JSON list
-(atomic write), with ``row_overflow``: the (world, control step) pairs of the warm-up and timed steps whose
-constraint rows overflowed ``njmax``, plus the worlds that overflowed in the physics-only loop.
+build seconds, ``row overflow`` (the (world, control step) pairs of the warm-up and timed steps whose
+constraint rows overflowed ``njmax``, plus the worlds that overflowed in the physics-only loop), ``rows
+peak`` (the most constraint rows of one world at the end of an env.step), ``contacts peak`` (the most
+contacts per world, pooled, of one collision pass in an env.step: compare with ``nconmax``) and the
+settings. ``--out`` appends the rows to a JSON list (atomic write), with ``exploded`` and
+``contact_overflow`` (control steps in which a pass found more contacts than the buffer holds).
 """
 
 from __future__ import annotations
@@ -74,6 +77,10 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
         "exploded": int(stats["exploded"]),
         # (world, control step) pairs of the warm-up and timed steps, + worlds of the physics-only loop
         "row_overflow": int(warm["row_overflow"] + stats["row_overflow"]) + phys_overflow,
+        "rows_peak": int(max(warm["rows_peak"], stats["rows_peak"])),  # most rows of a world at a step's end
+        # most contacts per world of one collision pass (pooled) and control steps past the contact buffer
+        "contacts_peak": max(warm["contacts_peak"], stats["contacts_peak"]),
+        "contact_overflow": int(warm["contact_overflow"] + stats["contact_overflow"]),
         "sim": list(sim),
     }
 
@@ -130,9 +137,9 @@ def main(argv=None) -> None:
     combos = [(h, "cap") for h in hands] + [("leap", t) for t in tasks if t != "cap" or "leap" not in hands]
     print(
         "| hand | task | N | control env-steps/s | physics-only control/s | physics env-steps/s "
-        "| ms/step | build s | settings |"
+        "| ms/step | build s | row overflow | rows peak | contacts peak | settings |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
     for hand, task in combos:
         for n in sizes:
@@ -144,7 +151,8 @@ def main(argv=None) -> None:
                 print(
                     f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
                     f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
-                    f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} | {' '.join(sim) or 'defaults'} |",
+                    f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} | {r['row_overflow']} | "
+                    f"{r['rows_peak']} | {r['contacts_peak']:.2f} | {' '.join(sim) or 'defaults'} |",
                     flush=True,
                 )
                 if a.out:  # after every row: a run cut short keeps what it measured

@@ -28,6 +28,13 @@ from .scene import Scene
 from .sensing import FingertipForces, FingertipKinematics
 
 
+@wp.kernel
+def contact_peak_kernel(count: wp.array[wp.int32], peak: wp.array[wp.int32]):
+    """peak[0] = max(peak[0], count[0]): the most contacts one collision pass found (pooled over the worlds;
+    Newton's narrow phase counts past the buffer's capacity)."""
+    peak[0] = wp.max(peak[0], count[0])
+
+
 class DexRotationEnv(VecEnv):
     """Shared base of the three rotation tasks; see docs/tasks.md for the observation layout."""
 
@@ -96,6 +103,10 @@ class DexRotationEnv(VecEnv):
         self._overflow = t(mjw.overflow) if mjw is not None else None
         self._nefc_overflow_bit = int(OverflowType.NEFC)
         self._nefc = t(mjw.nefc) if mjw is not None else None  # [N] constraint rows per world
+        # [1] int32: the most contacts one collision pass of this control step found (zeroed every step)
+        self._contact_peak = wp.zeros(1, dtype=wp.int32, device=self.model.device)
+        self._contact_peak_t = t(self._contact_peak)
+        self._contact_capacity = int(self._contacts.rigid_contact_max)  # slots, pooled over the worlds
 
         # buffers
         self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
@@ -113,8 +124,11 @@ class DexRotationEnv(VecEnv):
         self._step_ctr = torch.zeros(1, dtype=torch.int32, device=dev)
         # finished episodes, their successes and angle sum; worlds that exploded; (world, control step) pairs
         # whose constraint rows overflowed SimCfg.njmax (MuJoCo-Warp dropped the rows past it); the most rows
-        # a world needed at the end of a control step (a max, not a sum: sizes njmax)
+        # a world needed at the end of a control step (a max, not a sum: sizes njmax); the most contacts per
+        # world any collision pass found (pooled: the pass's count / N, a max that sizes nconmax) and the
+        # control steps in which a pass found more than the buffer holds (contacts past it are dropped)
         keys = ("episodes", "successes", "angle", "exploded", "row_overflow", "rows_peak")
+        keys += ("contacts_peak", "contact_overflow")
         self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
         self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
@@ -200,6 +214,12 @@ class DexRotationEnv(VecEnv):
         for i in range(self._substeps):
             if i % self.cfg.sim.collide_every == 0:
                 self._pipe.collide(self._s0, self._contacts)
+                wp.launch(
+                    contact_peak_kernel,
+                    dim=1,
+                    inputs=[self._contacts.rigid_contact_count, self._contact_peak],
+                    device=self.model.device,
+                )
             self._s0.clear_forces()
             self.solver.step(
                 self._s0,
@@ -315,6 +335,11 @@ class DexRotationEnv(VecEnv):
         self.stats["row_overflow"] += overflow
         if self._nefc is not None:
             torch.maximum(self.stats["rows_peak"], self._nefc.amax().float(), out=self.stats["rows_peak"])
+        found = self._contact_peak_t[0]
+        per_world = found.float() / self.num_envs
+        torch.maximum(self.stats["contacts_peak"], per_world, out=self.stats["contacts_peak"])
+        self.stats["contact_overflow"] += (found > self._contact_capacity).float()
+        self._contact_peak_t.zero_()
         self.last_success = torch.where(dones, success, self.last_success)
         self.last_episode_angle = torch.where(
             dones, torch.nan_to_num(self.theta_max), self.last_episode_angle
@@ -400,8 +425,8 @@ class DexRotationEnv(VecEnv):
         return over
 
     def pop_episode_stats(self) -> dict[str, float]:
-        """Finished-episode totals and the other stats (``rows_peak`` a maximum) since the last call (one
-        host sync), then zero them."""
+        """Finished-episode totals and the other stats (``rows_peak`` and ``contacts_peak`` maxima) since the
+        last call (one host sync), then zero them."""
         out = {k: float(v) for k, v in self.stats.items()}
         for v in self.stats.values():
             v.zero_()

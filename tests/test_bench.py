@@ -36,11 +36,14 @@ def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
     assert "| leap | cap | 2 |" in out and "iterations=20" in out
     (row,) = json.loads((tmp_path / "rows.json").read_text())
     assert row["sim"] == ["iterations=20"] and row["num_envs"] == 2 and row["control_steps_per_s"] > 0
-    assert row["row_overflow"] == 0
-    # a buffer of 2 rows overflows as soon as a finger touches: counted over warm-up, timed and physics loops
-    mod.main(["--quick", "--steps", "2", "--sim", "njmax=2", "--out", str(tmp_path / "tight.json")])
+    assert row["row_overflow"] == 0 and row["contact_overflow"] == 0
+    assert 0 <= row["rows_peak"] <= 200 and 0 <= row["contacts_peak"] <= 64  # the default buffers
+    # a buffer of 2 rows overflows as soon as a finger touches: counted over warm-up, timed and physics loops;
+    # one contact slot per world, as soon as two contacts are found
+    args = ["--quick", "--steps", "2", "--sim", "njmax=2", "nconmax=1", "--out", str(tmp_path / "tight.json")]
+    mod.main(args)
     (tight,) = json.loads((tmp_path / "tight.json").read_text())
-    assert tight["row_overflow"] > 0
+    assert tight["row_overflow"] > 0 and tight["contact_overflow"] > 0 and tight["contacts_peak"] > 1
     with pytest.raises(ValueError, match="SimCfg.njmax"):
         mod.main(["--quick", "--steps", "1", "--sim", "njmax=lots"])
 

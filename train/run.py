@@ -408,6 +408,9 @@ def main(argv=None) -> int:
             "exploded": int(s["exploded"]),
             "row_overflow": int(s["row_overflow"]),  # (world, control step) pairs past SimCfg.njmax
             "rows_peak": int(s["rows_peak"]),  # most constraint rows of a world at a control step's end
+            # most contacts per world of one collision pass (pooled), control steps past the contact buffer
+            "contacts_peak": round(s["contacts_peak"], 2),
+            "contact_overflow": int(s["contact_overflow"]),
             "minutes": prev["minutes"] + (time.time() - t_chunk) / 60,
         }
         curve.append(row)
@@ -416,7 +419,8 @@ def main(argv=None) -> int:
         if rank == 0:
             w = runner.logger.writer
             if w is not None:
-                for k in ("success_rate", "mean_angle", "exploded", "row_overflow", "rows_peak"):
+                stats = ("exploded", "row_overflow", "rows_peak", "contacts_peak", "contact_overflow")
+                for k in ("success_rate", "mean_angle", *stats):
                     w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
             write_curve(out, curve)
             infos = {"curve": curve, "next_iter": next_it, "args": vars(args), "method": method}

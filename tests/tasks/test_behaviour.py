@@ -251,10 +251,12 @@ def test_unrolled_solver_loop_gives_the_same_physics(env_factory):
 
 def test_constraint_row_overflow_is_counted():
     """A world whose constraint rows outgrow ``SimCfg.njmax`` is counted per control step (stats and log);
-    with the default buffer none is; ``rows_peak`` is the most rows a world needed."""
+    with the default buffer none is; ``rows_peak`` is the most rows a world needed. The same for the pooled
+    contact buffer (``nconmax`` per world): ``contact_overflow`` counts the control steps past it,
+    ``contacts_peak`` the most contacts per world of one collision pass."""
     from dexmani_warp.tasks import SimCfg, make_env
 
-    tight = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(njmax=4))
+    tight = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=SimCfg(njmax=4, nconmax=1))
     roomy = make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",))
     gen = torch.Generator().manual_seed(1)
     logged = 0.0
@@ -267,8 +269,11 @@ def test_constraint_row_overflow_is_counted():
     assert stats["rows_peak"] > 4  # MuJoCo-Warp reports the rows a world asked for, past the cap
     roomy_stats = roomy.pop_episode_stats()
     assert roomy_stats["row_overflow"] == 0 and 0 < roomy_stats["rows_peak"] <= roomy.cfg.sim.njmax
+    assert stats["contact_overflow"] > 0 and stats["contacts_peak"] > 1  # Newton counts past the capacity
+    assert roomy_stats["contact_overflow"] == 0 and 0 < roomy_stats["contacts_peak"] <= roomy.cfg.sim.nconmax
     assert not tight._overflow.any()  # the bits are cleared after each control step
-    assert tight.pop_episode_stats()["rows_peak"] == 0  # a peak since the last pop
+    again = tight.pop_episode_stats()
+    assert again["rows_peak"] == 0 and again["contacts_peak"] == 0  # peaks since the last pop
 
 
 @pytest.mark.parametrize("stiff", [False, True])
