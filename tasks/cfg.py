@@ -17,8 +17,9 @@ class SimCfg:
     iterations: int = 5
     ls_iterations: int = 10  # MuJoCo line-search iterations
     # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; MuJoCo's
-    # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (what ran so far); docs/tasks.md measures looser ones
-    tolerance: float = 1e-6
+    # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (the default until session K). 1e-4: +0.75 % at 8192
+    # worlds on the H100, force error of the dt check at scale within its noise (docs/tasks.md, session K)
+    tolerance: float = 1e-4
     ls_tolerance: float = 0.01  # MuJoCo line-search tolerance (its default)
     # "conditional": the solver loop is a CUDA-graph while node that stops when every world has converged;
     # "unrolled": always ``iterations`` passes (converged worlds return early), every kernel a graph node
@@ -29,14 +30,16 @@ class SimCfg:
     cone: str = "elliptic"
     impratio: float = 10.0
     integrator: str = "implicitfast"
-    # constraint rows per world: under random actions peaks of at most 83 over every hand and task on the CPU
-    # (bench/contact_peaks.py, 64 worlds; 88 with collide_every=2), but 128 overflowed in every GPU throughput
-    # run at 8192 worlds and in 140 world-steps of 11.3 M in PPO on LEAP + cap (session J); 200 in none. A
-    # world past it loses the extra rows and is counted (stats "row_overflow"); a pyramid needs ~300
-    njmax: int = 200
-    # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds; mean 1-5
-    # per world, 11-13 with collide_every=2); 100 until session I
-    nconmax: int = 64
+    # constraint rows per world, a capacity (the physics is the same while no world needs more): 128
+    # overflowed at 8192 worlds and in 140 world-steps of 11.3 M in PPO on LEAP + cap (session J); 160 in 1
+    # world-step of PPO, which asked for up to 164 rows at a control step's end; 8192 random-action worlds
+    # up to 115 (session K). A world past it loses the extra rows and is counted (stats "row_overflow",
+    # "rows_peak" in train/run.py's curve); 200 until session K; a pyramid needs ~300
+    njmax: int = 180
+    # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds): PPO on
+    # LEAP + cap found at most 3.3 per world in one collision pass (stats "contacts_peak"; 11-13 with
+    # collide_every=2); 100 until session I, 64 until session K
+    nconmax: int = 32
     # speculative detection distance [m]; Newton's narrow phase handles every shape pair whose grown AABBs
     # overlap. None = 0.01 mm with a collision pass every substep, where a positive gap changes the work, not
     # the physics (MuJoCo's margin is 0: a contact found at a positive distance never becomes a constraint

@@ -37,7 +37,7 @@ def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
     (row,) = json.loads((tmp_path / "rows.json").read_text())
     assert row["sim"] == ["iterations=20"] and row["num_envs"] == 2 and row["control_steps_per_s"] > 0
     assert row["row_overflow"] == 0 and row["contact_overflow"] == 0
-    assert 0 <= row["rows_peak"] <= 200 and 0 <= row["contacts_peak"] <= 64  # the default buffers
+    assert 0 <= row["rows_peak"] <= 180 and 0 <= row["contacts_peak"] <= 32  # the default buffers
     # a buffer of 2 rows overflows as soon as a finger touches: counted over warm-up, timed and physics loops;
     # one contact slot per world, as soon as two contacts are found
     args = ["--quick", "--steps", "2", "--sim", "njmax=2", "nconmax=1", "--out", str(tmp_path / "tight.json")]
@@ -133,7 +133,7 @@ def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     args = ["--device", "cpu", "--envs", "2", "--steps", "4", "--hands", "leap", "--tasks", "cap"]
     mod.main([*args, "--sim", "njmax=150"])
     out = capsys.readouterr().out
-    assert "max (njmax 150)" in out and "max (nconmax 64)" in out
+    assert "max (njmax 150)" in out and "max (nconmax 32)" in out
     row = next(r for r in out.splitlines() if r.startswith("| leap | cap |"))
     c_mean, c_p99, c_max, r_mean, r_p99, r_max, over = (float(x) for x in row.split("|")[3:10])
     assert 0 <= c_mean <= c_p99 <= c_max and 0 < r_mean <= r_p99 <= r_max <= 150 and over == 0

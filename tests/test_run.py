@@ -55,8 +55,8 @@ def test_train_resume_evaluate(tmp_path):
     assert [r["iteration"] for r in curve] == [1, 2]
     assert curve[-1]["env_steps"] == 2 * 2 * 8  # iterations x envs x steps per env (cpu preset)
     assert all(0.0 <= r["success_rate"] <= 1.0 for r in curve) and curve[-1]["episodes"] >= 2
-    assert all(r["row_overflow"] == 0 and 0 <= r["rows_peak"] <= 200 for r in curve)  # the njmax buffer
-    assert all(r["contact_overflow"] == 0 and 0 <= r["contacts_peak"] <= 64 for r in curve)  # nconmax
+    assert all(r["row_overflow"] == 0 and 0 <= r["rows_peak"] <= 180 for r in curve)  # the njmax buffer
+    assert all(r["contact_overflow"] == 0 and 0 <= r["contacts_peak"] <= 32 for r in curve)  # nconmax
     assert os.path.exists(os.path.join(out, "checkpoint.pt")) and os.path.exists(
         os.path.join(out, "curve.csv")
     )

@@ -233,7 +233,29 @@ def test_solver_settings_reach_mujoco_warp(env_factory):
     assert float(opt.ls_tolerance.numpy()[0]) == pytest.approx(0.05)
     default = env_factory("cap").solver.mjw_model.opt
     assert default.graph_conditional
-    assert float(default.tolerance.numpy()[0]) == pytest.approx(1e-6)  # what MuJoCo-Warp ran before
+    assert float(default.tolerance.numpy()[0]) == pytest.approx(1e-4)  # session K (1e-6 before)
+
+
+def test_buffer_capacities_change_the_work_not_the_physics():
+    """``njmax`` and ``nconmax`` are capacities: while no world needs more rows or contacts than they hold,
+    smaller buffers (session K's 180 / 32) step exactly as larger ones (200 / 64 before)."""
+    from dexmani_warp.tasks import SimCfg, make_env
+
+    sims = (SimCfg(njmax=200, nconmax=64), SimCfg())
+    assert (sims[1].njmax, sims[1].nconmax) == (180, 32)
+    envs = [make_env("cap", "leap", 2, "cpu", seed=4, objects=("cap_01",), sim=s) for s in sims]
+    gen = torch.Generator().manual_seed(1)
+    rows = 0
+    for _ in range(6):
+        a = torch.rand(2, envs[0].num_actions, generator=gen) * 2 - 1
+        for env in envs:
+            env.step(a)
+        rows += int(envs[1].solver.mjw_data.nefc.numpy().sum())
+    stats = envs[1].pop_episode_stats()
+    assert rows > 0  # the fingers touched the cap
+    assert stats["row_overflow"] == 0 and stats["contact_overflow"] == 0
+    assert (envs[0].joint_q - envs[1].joint_q).abs().max() < 1e-6
+    assert torch.equal(envs[0].tactile, envs[1].tactile)
 
 
 def test_unrolled_solver_loop_gives_the_same_physics(env_factory):
