@@ -57,16 +57,12 @@ class HandSpec:
             "damping",
             "effort_limit",
             "armature",
+            "limit_ke",
+            "limit_kd",
         ):
-            if len(getattr(self, f)) != d:
-                raise ValueError(
-                    f"HandSpec {self.name!r}: {f} has {len(getattr(self, f))} entries, expected {d}"
-                )
-        for f in ("limit_ke", "limit_kd"):
-            if getattr(self, f) is not None and len(getattr(self, f)) != d:
-                raise ValueError(
-                    f"HandSpec {self.name!r}: {f} has {len(getattr(self, f))} entries, expected {d}"
-                )
+            v = getattr(self, f)
+            if v is not None and len(v) != d:  # limit gains may be None (Newton's defaults)
+                raise ValueError(f"HandSpec {self.name!r}: {f} has {len(v)} entries, expected {d}")
         for f in ("fingertip_bodies", "fingertip_offsets", "tactile_bodies"):
             if len(getattr(self, f)) != 5:
                 raise ValueError(
