@@ -1,7 +1,7 @@
 """Finger-level binary contact states for robot and human tactile data (torch/numpy API, kernels/tactile.py).
 
-Robot: summed normal force per finger [B, 5] N -> contact when force (+ optional seeded N(0, sigma) noise)
-exceeds 0.01 N. Human: glove taxels [T, 256] -> finger pressure f = sum |u| over each finger's taxels ->
+Robot: summed normal force per finger [B, 5] N -> contact when force (+ optional seeded sensor noise
+N(0, (sigma_0 + sigma_rel f)^2)) exceeds 0.01 N. Human: glove taxels [T, 256] -> finger pressure f = sum |u| over each finger's taxels ->
 contact when f > tau_r = 0.15 * P95(f over the whole recording). See docs/kernels.md.
 """
 
@@ -49,6 +49,7 @@ def robot_tactile_binary(
     *,
     threshold: float = 0.01,
     noise_std: float = 0.0,
+    noise_rel: float = 0.0,
     seed: int = 0,
     step=0,
     out: torch.Tensor | None = None,
@@ -59,7 +60,9 @@ def robot_tactile_binary(
     Args:
         normal_force: [B, 5] summed normal force per finger slot, N (empty slots: 0).
         threshold: contact when the (noisy) force exceeds this, N (>= 0).
-        noise_std: sigma of the additive N(0, sigma) noise, N (0 = off; 0.1 for domain randomisation).
+        noise_std: noise floor sigma_0, N: the part of the noise std that does not depend on the force
+            (0 = off; ``ObsCfg`` gives 0.002 N, or 0.1 N for the supplement's literal reading).
+        noise_rel: sigma_rel, the part of the noise std proportional to the force (0.1 = 10 % of the reading).
         seed: noise seed (int32); the same (seed, step) always gives the same noise.
         step: control-step counter: an int, or a one-element int32 tensor on the force's device (graphs).
         out: optional preallocated [B, 5] bool tensor to write into (graph capture).
@@ -72,6 +75,7 @@ def robot_tactile_binary(
     check_shape(f, "normal_force", ("B", 5))
     threshold = check_positive(threshold, "threshold", allow_zero=True)
     noise_std = check_positive(noise_std, "noise_std", allow_zero=True)
+    noise_rel = check_positive(noise_rel, "noise_rel", allow_zero=True)
     if (
         isinstance(seed, bool)
         or not isinstance(seed, int | np.integer)
@@ -91,7 +95,7 @@ def robot_tactile_binary(
     wp.launch(
         robot_tactile_kernel,
         dim=tuple(f.shape),
-        inputs=[wp.from_torch(f), threshold, noise_std, int(seed), wp.from_torch(step_t)],
+        inputs=[wp.from_torch(f), threshold, noise_std, noise_rel, int(seed), wp.from_torch(step_t)],
         outputs=[wp.from_torch(out, dtype=wp.bool)],
         device=warp_device(f),
         stream=warp_stream(f.device),

@@ -1,7 +1,8 @@
 """Tactile binarisation kernels (paper supplement §1: per-finger contact states).
 
-Robot: a finger is in contact when its summed normal force (N), plus optional N(0, sigma) noise for
-domain randomisation, exceeds a threshold (0.01 N). The noise is counter-based: the value for element
+Robot: a finger is in contact when its summed normal force f (N), plus optional sensor noise
+N(0, (sigma_0 + sigma_rel * f)^2) for domain randomisation, exceeds a threshold (0.01 N): a noise floor sigma_0
+and a part proportional to the reading (``tasks.cfg.ObsCfg`` chooses them). The noise is counter-based: the value for element
 ``tid`` at control step ``step`` is ``randn(rand_init(rand_init(seed, step), tid))``, so it is
 deterministic, identical for any launch order, and ``step`` is read from device memory (graph-capturable).
 
@@ -17,13 +18,16 @@ wp.set_module_options({"enable_backward": False})  # forward only: no adjoint co
 
 
 @wp.func
-def noisy_contact(force: float, threshold: float, noise_std: float, seed: int, step: int, tid: int) -> bool:
-    """True when force + N(0, noise_std) > threshold; noise indexed by (seed, step, tid)."""
+def noisy_contact(
+    force: float, threshold: float, noise_std: float, noise_rel: float, seed: int, step: int, tid: int
+) -> bool:
+    """True when force + N(0, (noise_std + noise_rel |force|)^2) > threshold; noise indexed by (seed, step, tid)."""
     f = force
-    if noise_std > 0.0:
+    sigma = noise_std + noise_rel * wp.abs(force)
+    if sigma > 0.0:
         state = wp.rand_init(seed, step)
         state = wp.rand_init(wp.int32(state), tid)
-        f += noise_std * wp.randn(state)
+        f += sigma * wp.randn(state)
     return f > threshold
 
 
@@ -32,6 +36,7 @@ def robot_tactile_kernel(
     normal_force: wp.array2d(dtype=wp.float32),
     threshold: float,
     noise_std: float,
+    noise_rel: float,
     seed: int,
     step: wp.array(dtype=wp.int32),
     binary: wp.array2d(dtype=wp.bool),
@@ -39,7 +44,7 @@ def robot_tactile_kernel(
     """One thread per (env, finger): normal_force [B, 5] N, step [1] -> binary [B, 5]."""
     b, i = wp.tid()
     tid = b * normal_force.shape[1] + i
-    binary[b, i] = noisy_contact(normal_force[b, i], threshold, noise_std, seed, step[0], tid)
+    binary[b, i] = noisy_contact(normal_force[b, i], threshold, noise_std, noise_rel, seed, step[0], tid)
 
 
 @wp.kernel

@@ -36,7 +36,15 @@ def contact_peak_kernel(count: wp.array[wp.int32], peak: wp.array[wp.int32]):
 
 
 class DexRotationEnv(VecEnv):
-    """Shared base of the three rotation tasks; see docs/tasks.md for the observation layout."""
+    """Shared base of the three rotation tasks; see docs/tasks.md for the observation layout.
+
+    Observation groups: ``policy`` [N, 2D+5+D] = noisy joint positions and velocities, sensed tactile
+    contacts and the last action (PPO's input; methods add their own groups in ``rl.wrappers``); ``critic``
+    = the privileged state when ``TaskCfg.privileged_critic``, else the same as ``policy``.
+    """
+
+    # the desired rotation, world frame, right-hand rule: theta grows when the object turns about this axis
+    turn_axis_world: tuple[float, float, float] = (0.0, 0.0, 1.0)
 
     def __init__(self, cfg: TaskCfg):
         from dexmani_warp.manipulability import contact_manipulability
@@ -89,8 +97,9 @@ class DexRotationEnv(VecEnv):
         self._mimic = [torch.tensor([m[i] for m in mim], device=dev) for i in range(4)] if mim else None
         wrist = torch.tensor(sc.wrist_pose, **f32)
         self.wrist_pos, self.wrist_quat = wrist[:, :3], wrist[:, 3:]
-        axis_w = torch.tensor([0.0, 0.0, 1.0], **f32).expand(n, 3)
-        self.task_axis = quat_rotate_inv(self.wrist_quat, axis_w)  # [N,3] wrist frame
+        axis_w = torch.tensor(self.turn_axis_world, **f32).expand(n, 3)
+        # d of the paper: the desired rotation axis with its sense [N,3], wrist frame (right-hand rule)
+        self.task_axis = quat_rotate_inv(self.wrist_quat, axis_w)
         self.ref_point_body = torch.tensor(sc.ref_point, **f32)  # [N,3] m, object body frame
         self.tip_target_body = torch.tensor(sc.tip_target, **f32)  # [N,5,3] m, object body frame
         self._oc, self._od = sc.obj_coord, sc.obj_dof
@@ -129,6 +138,9 @@ class DexRotationEnv(VecEnv):
         # control steps in which a pass found more than the buffer holds (contacts past it are dropped)
         keys = ("episodes", "successes", "angle", "exploded", "row_overflow", "rows_peak")
         keys += ("contacts_peak", "contact_overflow")
+        # sensed contacts on active fingers whose true force is at or below the threshold, and the finger-steps
+        # with no true contact (their ratio is the sensor's phantom-contact rate)
+        keys += ("tactile_phantom", "tactile_free")
         self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
         self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
@@ -270,20 +282,24 @@ class DexRotationEnv(VecEnv):
             wp.capture_launch(self._graph, stream=wp.get_stream(dev) if dev.is_cuda else None)
 
     def _sense(self) -> None:
-        """Tactile (noisy, policy) and contact (noise-free), then m_t from the fingertip kinematics."""
+        """Tactile (sensed: ``ObsCfg``'s sensor model) and contact (noise-free), then m_t from the sensed set."""
         fn = self.forces.refresh()
         o = self.cfg.obs
         self.contact = (fn > o.tactile_threshold) & self.active
-        noise = o.tactile_noise if o.enable_noise else 0.0
+        sigma_0, sigma_rel = o.tactile_noise()
         tac = self._tactile_fn(
             fn,
             threshold=o.tactile_threshold,
-            noise_std=noise,
+            noise_std=sigma_0,
+            noise_rel=sigma_rel,
             seed=self.cfg.seed,
             step=self._step_ctr,
             validate=False,
         )
         self.tactile = tac & self.active
+        free = self.active & ~self.contact
+        self.stats["tactile_phantom"] += (self.tactile & free).float().sum()
+        self.stats["tactile_free"] += free.float().sum()
         self.m_t = self._manip(self.kin.pos, self.kin.jac, self.tactile, validate=False)[1]
 
     def simulate(self, actions: torch.Tensor | None = None) -> None:
@@ -402,12 +418,13 @@ class DexRotationEnv(VecEnv):
         if o.enable_noise:
             qn = q + o.joint_pos_noise * torch.randn(q.shape, generator=self._gen, device=self.device)
             qdn = qd + o.joint_vel_noise * torch.randn(qd.shape, generator=self._gen, device=self.device)
-        tips = self.kin.pos.reshape(self.num_envs, 15)
-        common = [self.last_action, tips, self.m_t, self.task_axis]
-        policy = torch.cat([qn, qdn, self.tactile.float(), *common], -1)
-        critic = torch.cat(
-            [q, qd, self.contact.float(), *common, self._object_obs(), self.forces.normal.clamp(max=20.0)], -1
-        )
+        policy = torch.cat([qn, qdn, self.tactile.float(), self.last_action], -1)
+        if self.cfg.privileged_critic:
+            tips = self.kin.pos.reshape(self.num_envs, 15)
+            privileged = [self.last_action, tips, self.m_t, self.task_axis, self._object_obs()]
+            critic = torch.cat([q, qd, self.contact.float(), *privileged, self.forces.normal.clamp(max=20.0)], -1)
+        else:
+            critic = policy
         # insurance for long runs: a non-finite entry would abort rsl_rl's NaN check for all worlds
         policy, critic = (torch.nan_to_num(x, 0.0, 1e4, -1e4) for x in (policy, critic))
         return TensorDict(
@@ -426,8 +443,11 @@ class DexRotationEnv(VecEnv):
 
     def pop_episode_stats(self) -> dict[str, float]:
         """Finished-episode totals and the other stats (``rows_peak`` and ``contacts_peak`` maxima) since the
-        last call (one host sync), then zero them."""
+        last call (one host sync), then zero them. ``phantom_rate`` = sensed contacts on fingers with no true
+        contact / such finger-steps (NaN when there were none)."""
         out = {k: float(v) for k, v in self.stats.items()}
+        free = out["tactile_free"]
+        out["phantom_rate"] = out["tactile_phantom"] / free if free > 0 else float("nan")
         for v in self.stats.values():
             v.zero_()
         return out

@@ -101,15 +101,47 @@ class SimCfg:
         return n
 
 
+TACTILE_MODELS = ("proportional", "literal")
+
+
 @dataclass
 class ObsCfg:
-    """Observation noise (supplement, domain randomization table) and tactile binarization."""
+    """Observation noise (supplement, domain randomization table), tactile sensor model and binarization.
+
+    The fingertip sensor reads the true summed normal force f [N] plus N(0, sigma(f)^2) and reports contact
+    when the reading exceeds ``tactile_threshold``:
+
+    - ``proportional`` (default): sigma(f) = ``tactile_noise_floor`` + ``tactile_noise_rel`` * f. A floor five
+      times below the threshold gives no phantom contact at f = 0 (P(N > 5 sigma) = 3e-7) and no missed one at
+      f >= 0.05 N, as a thresholded real sensor (TwinTac, piezoresistive pads) behaves; the relative part
+      models gain error.
+    - ``literal``: sigma = ``tactile_noise_literal`` (0.1 N) whatever the force, the supplement's table read
+      as additive noise before a 0.01 N threshold: a finger touching nothing reads "contact" 46 % of the time.
+    """
 
     joint_pos_noise: float = 0.05  # std [rad], per observation
     joint_vel_noise: float = 0.05  # std [rad/s], per observation
-    tactile_noise: float = 0.1  # std [N] added to the fingertip normal force before the threshold
+    tactile_model: str = "proportional"  # one of TACTILE_MODELS
+    tactile_noise_floor: float = 0.002  # [N] force-independent noise std (proportional model)
+    tactile_noise_rel: float = 0.1  # noise std per newton of force (proportional model)
+    tactile_noise_literal: float = 0.1  # [N] noise std of the literal model
     tactile_threshold: float = 0.01  # [N]
     enable_noise: bool = True
+
+    def __post_init__(self) -> None:
+        if self.tactile_model not in TACTILE_MODELS:
+            raise ValueError(f"ObsCfg.tactile_model: expected one of {TACTILE_MODELS}, got {self.tactile_model!r}")
+        for name in ("tactile_noise_floor", "tactile_noise_rel", "tactile_noise_literal", "tactile_threshold"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"ObsCfg.{name}: expected >= 0, got {getattr(self, name)}")
+
+    def tactile_noise(self) -> tuple[float, float]:
+        """(sigma_0 [N], sigma_rel) of the sensor noise the task env applies (0, 0 with noise off)."""
+        if not self.enable_noise:
+            return 0.0, 0.0
+        if self.tactile_model == "literal":
+            return self.tactile_noise_literal, 0.0
+        return self.tactile_noise_floor, self.tactile_noise_rel
 
 
 @dataclass
@@ -170,6 +202,10 @@ class TaskCfg:
     success_angle: float = 2.0 * math.pi  # [rad] about the task axis, unwrapped
     palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object
     action_ema: float = 1.0  # target smoothing: q_tar = ema·new + (1-ema)·old (1 = none)
+    # critic input: True = asymmetric actor-critic (true joint state, noise-free contacts and forces, fingertip
+    # points, m_t and the object's state); False = the critic sees what the actor sees. The same for every
+    # method, so a comparison of methods never differs in what the critic knows
+    privileged_critic: bool = True
     seed: int = 0
     sim: SimCfg = field(default_factory=SimCfg)
     obs: ObsCfg = field(default_factory=ObsCfg)

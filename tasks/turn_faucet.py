@@ -14,6 +14,8 @@ from .unscrew_cap import RevoluteObjectEnv
 class TurnFaucetEnv(RevoluteObjectEnv):
     """Turn Faucet (the handle joint axis points down, so a positive angle is clockwise seen from above)."""
 
+    turn_axis_world = (0.0, 0.0, -1.0)  # clockwise seen from above: d points down
+
 
 def default_cfg(**kw) -> TaskCfg:
     """TaskCfg of Turn Faucet with the supplement's settings; keyword overrides go to TaskCfg."""

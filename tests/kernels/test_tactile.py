@@ -126,3 +126,12 @@ def test_human_bad_input_names_the_argument(taxels, fmap, match):
     fmap = [[0], [1], [2], [3], [4]] if fmap is None else fmap
     with pytest.raises((ValueError, TypeError), match=match):
         human_tactile_binary(taxels, fmap)
+
+
+def test_relative_noise_scales_with_the_force():
+    """sigma = noise_std + noise_rel * f: at f = 1 N with noise_rel 0.1 the tail at f + 0.1 is 15.9 %."""
+    f = torch.ones(8192, 5)
+    frac = robot_tactile_binary(f, noise_rel=0.1, threshold=1.1, seed=4, step=2).float().mean().item()
+    assert abs(frac - 0.158655) <= 0.01
+    zero = robot_tactile_binary(torch.zeros(8192, 5), noise_rel=0.1, threshold=0.0, seed=4, step=2)
+    assert not zero.any()  # no force, no relative noise

@@ -23,6 +23,9 @@ def test_build_and_step(env_factory, task, hand):
     assert env.fingertip_pos.shape == (n, 5, 3) and env.fingertip_jac.shape == (n, 5, 3, d)
     assert env.tactile.dtype == torch.bool and env.m_t.shape == (n, 6) and torch.isfinite(env.m_t).all()
     assert torch.equal(env.fingertip_pos[:, ~env.active], torch.zeros_like(env.fingertip_pos[:, ~env.active]))
-    # task axis: the object's world +z seen from the palm-down wrist frame
-    assert torch.allclose(env.task_axis, torch.tensor([0.0, 0.0, -1.0]).expand(n, 3), atol=1e-5)
-    assert obs["policy"].shape[1] == 2 * d + 5 + d + 15 + 6 + 3
+    # d: the desired turn axis with its sense, seen from the palm-down wrist frame (world +z -> wrist -z);
+    # the faucet turns clockwise seen from above (world -z)
+    sense = 1.0 if task == "faucet" else -1.0
+    assert torch.allclose(env.task_axis, torch.tensor([0.0, 0.0, sense]).expand(n, 3), atol=1e-5)
+    # PPO's input: joint positions and velocities, tactile, last action (no m_t, no fingertip points)
+    assert obs["policy"].shape[1] == 2 * d + 5 + d
