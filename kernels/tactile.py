@@ -1,9 +1,9 @@
 """Tactile binarisation kernels (paper supplement §1: per-finger contact states).
 
 Robot: a finger is in contact when its summed normal force f (N), plus optional sensor noise
-N(0, (sigma_0 + sigma_rel * f)^2) for domain randomisation, exceeds a threshold (0.01 N): a noise floor sigma_0
-and a part proportional to the reading (``tasks.cfg.ObsCfg`` chooses them). The noise is counter-based: the value for element
-``tid`` at control step ``step`` is ``randn(rand_init(rand_init(seed, step), tid))``, so it is
+N(0, (sigma_0 + sigma_rel * f)^2) for domain randomisation, exceeds a threshold (0.01 N): a noise floor
+sigma_0 and a part proportional to the reading (``tasks.cfg.ObsCfg`` chooses them). The noise is
+counter-based: the value for element ``tid`` at control step ``step`` is ``randn(rand_init(rand_init(seed, step), tid))``, so it is
 deterministic, identical for any launch order, and ``step`` is read from device memory (graph-capturable).
 
 Human: the finger pressure f_{i,t} = sum of |taxel| over the finger's taxel indices (CSR index map);
@@ -21,7 +21,8 @@ wp.set_module_options({"enable_backward": False})  # forward only: no adjoint co
 def noisy_contact(
     force: float, threshold: float, noise_std: float, noise_rel: float, seed: int, step: int, tid: int
 ) -> bool:
-    """True when force + N(0, (noise_std + noise_rel |force|)^2) > threshold; noise indexed by (seed, step, tid)."""
+    """True when force + N(0, (noise_std + noise_rel |force|)^2) > threshold; noise indexed by (seed, step,
+    tid)."""
     f = force
     sigma = noise_std + noise_rel * wp.abs(force)
     if sigma > 0.0:

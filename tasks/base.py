@@ -138,8 +138,8 @@ class DexRotationEnv(VecEnv):
         # control steps in which a pass found more than the buffer holds (contacts past it are dropped)
         keys = ("episodes", "successes", "angle", "exploded", "row_overflow", "rows_peak")
         keys += ("contacts_peak", "contact_overflow")
-        # sensed contacts on active fingers whose true force is at or below the threshold, and the finger-steps
-        # with no true contact (their ratio is the sensor's phantom-contact rate)
+        # sensed contacts on active fingers whose true force is at or below the threshold, and the
+        # finger-steps with no true contact (their ratio is the sensor's phantom-contact rate)
         keys += ("tactile_phantom", "tactile_free")
         self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
@@ -282,7 +282,7 @@ class DexRotationEnv(VecEnv):
             wp.capture_launch(self._graph, stream=wp.get_stream(dev) if dev.is_cuda else None)
 
     def _sense(self) -> None:
-        """Tactile (sensed: ``ObsCfg``'s sensor model) and contact (noise-free), then m_t from the sensed set."""
+        """Tactile (sensed, ``ObsCfg``'s sensor model) and contact (noise-free); m_t from the sensed set."""
         fn = self.forces.refresh()
         o = self.cfg.obs
         self.contact = (fn > o.tactile_threshold) & self.active
@@ -422,7 +422,8 @@ class DexRotationEnv(VecEnv):
         if self.cfg.privileged_critic:
             tips = self.kin.pos.reshape(self.num_envs, 15)
             privileged = [self.last_action, tips, self.m_t, self.task_axis, self._object_obs()]
-            critic = torch.cat([q, qd, self.contact.float(), *privileged, self.forces.normal.clamp(max=20.0)], -1)
+            forces = self.forces.normal.clamp(max=20.0)
+            critic = torch.cat([q, qd, self.contact.float(), *privileged, forces], -1)
         else:
             critic = policy
         # insurance for long runs: a non-finite entry would abort rsl_rl's NaN check for all worlds

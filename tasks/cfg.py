@@ -130,8 +130,11 @@ class ObsCfg:
 
     def __post_init__(self) -> None:
         if self.tactile_model not in TACTILE_MODELS:
-            raise ValueError(f"ObsCfg.tactile_model: expected one of {TACTILE_MODELS}, got {self.tactile_model!r}")
-        for name in ("tactile_noise_floor", "tactile_noise_rel", "tactile_noise_literal", "tactile_threshold"):
+            raise ValueError(
+                f"ObsCfg.tactile_model: expected one of {TACTILE_MODELS}, got {self.tactile_model!r}"
+            )
+        names = ("tactile_noise_floor", "tactile_noise_rel", "tactile_noise_literal", "tactile_threshold")
+        for name in names:
             if not getattr(self, name) >= 0.0:
                 raise ValueError(f"ObsCfg.{name}: expected >= 0, got {getattr(self, name)}")
 
@@ -202,8 +205,8 @@ class TaskCfg:
     success_angle: float = 2.0 * math.pi  # [rad] about the task axis, unwrapped
     palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object
     action_ema: float = 1.0  # target smoothing: q_tar = ema·new + (1-ema)·old (1 = none)
-    # critic input: True = asymmetric actor-critic (true joint state, noise-free contacts and forces, fingertip
-    # points, m_t and the object's state); False = the critic sees what the actor sees. The same for every
+    # critic input: True = asymmetric actor-critic (true joint state, noise-free contacts and forces,
+    # fingertip points, m_t and the object's state); False = the critic sees what the actor sees. The same for every
     # method, so a comparison of methods never differs in what the critic knows
     privileged_critic: bool = True
     seed: int = 0

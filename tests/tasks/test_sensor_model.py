@@ -4,10 +4,10 @@ import math
 
 import pytest
 import torch
+from dexmani_warp.tasks.cfg import ObsCfg
 
 from dexmani_warp.quat import quat_rotate
 from dexmani_warp.tactile import robot_tactile_binary
-from dexmani_warp.tasks.cfg import ObsCfg
 
 
 def _rate(force: float, cfg: ObsCfg, n: int = 20000) -> float:
