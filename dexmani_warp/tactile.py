@@ -2,7 +2,8 @@
 
 Robot: summed normal force per finger [B, 5] N -> contact when force (+ optional seeded sensor noise
 N(0, (sigma_0 + sigma_rel f)^2)) exceeds 0.01 N. Human: glove taxels [T, 256] -> finger pressure f = sum |u|
-over each finger's taxels -> contact when f > tau_r = 0.15 * P95(f over the whole recording). See docs/kernels.md.
+over each finger's taxels -> contact when f > tau_r = 0.15 * P95(f over the whole recording).
+See docs/kernels.md.
 """
 
 from __future__ import annotations

@@ -206,8 +206,8 @@ class TaskCfg:
     palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object
     action_ema: float = 1.0  # target smoothing: q_tar = ema·new + (1-ema)·old (1 = none)
     # critic input: True = asymmetric actor-critic (true joint state, noise-free contacts and forces,
-    # fingertip points, m_t and the object's state); False = the critic sees what the actor sees. The same for every
-    # method, so a comparison of methods never differs in what the critic knows
+    # fingertip points, m_t and the object's state); False = the critic sees what the actor sees. The same
+    # for every method, so a comparison of methods never differs in what the critic knows
     privileged_critic: bool = True
     seed: int = 0
     sim: SimCfg = field(default_factory=SimCfg)
