@@ -4,7 +4,8 @@ Robot: a finger is in contact when its summed normal force f (N), plus optional 
 N(0, (sigma_0 + sigma_rel * f)^2) for domain randomisation, exceeds a threshold (0.01 N): a noise floor
 sigma_0 and a part proportional to the reading (``tasks.cfg.ObsCfg`` chooses them). The noise is
 counter-based: the value for element ``tid`` at control step ``step`` is
-``randn(rand_init(rand_init(seed, step), tid))``, so it is deterministic, identical for any launch order, and ``step`` is read from device memory (graph-capturable).
+``randn(rand_init(rand_init(seed, step), tid))``, so it is deterministic, identical for any launch order,
+and ``step`` is read from device memory (graph-capturable).
 
 Human: the finger pressure f_{i,t} = sum of |taxel| over the finger's taxel indices (CSR index map);
 the threshold tau_r = 0.15 P95 is a recording-wide statistic computed by the caller.
