@@ -65,7 +65,7 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         self.stationary, self.eps = float(stationary), float(eps)
         self.files: list[Path] = []
         want = None if objects is None else {str(o) for o in objects}
-        rgb, tac, m, q, deg, obj, rec, tt, anchors = [], [], [], [], [], [], [], [], []
+        rgb, tac, m, q, deg, obj, rec, tt, anchors, axes = [], [], [], [], [], [], [], [], [], []
         offset, missing_rgb = 0, []
         future = max(self.delta, self.stride * self.horizon)
         for path in tqdm(list_recordings(root), desc="recordings", disable=not progress):
@@ -81,6 +81,7 @@ class HumanWindowDataset(torch.utils.data.Dataset):
                     continue
                 rgb.append(self._load_rgb(rf, missing_rgb))
                 obj_id = rf.object_id
+                axes.append(np.broadcast_to(np.asarray(rf.axis, np.float32), (T, 3)))
             lab = load_labels(path, label_config)
             tac.append(lab["contact"].astype(np.float32))
             m.append(lab["m"].astype(np.float32))
@@ -106,6 +107,7 @@ class HumanWindowDataset(torch.utils.data.Dataset):
             "m": cat(m),
             "q": cat(q),
             "degenerate": cat(deg),
+            "axis": cat(axes),
             "object_id": cat(obj).long(),
             "recording": cat(rec).long(),
             "t": cat(tt).long(),
@@ -153,12 +155,17 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         q_t, q_n = s["q"][a], s["q"][a + self.delta]
         dm, dq = m_n - m_t, q_n - q_t
         ndm, ndq = dm.norm(dim=-1), dq.norm(dim=-1)
-        d = torch.tensor([0.0, 0.0, 1.0], device=a.device).expand(a.shape[0], 3)
+        # the contact set of every frame in (t, t + delta] equals frame t's: the kind of change a robot
+        # candidate makes (it keeps the current contact set, paper Eq. 9)
+        steps = a[:, None] + torch.arange(1, self.delta + 1, device=a.device)
+        tac = s["tactile"]
+        fixed = (tac[steps] == tac[a][:, None]).all(-1).all(-1)
         return {
             "rgb": s["rgb"][hist],
             "tactile": s["tactile"][hist],
             "m_t": m_t,
-            "d": d.contiguous(),
+            "d": s["axis"][a],  # the recording's turn axis with its sense, wrist frame
+            "fixed_contacts": fixed,
             "v_pos": dm / (ndm[:, None] + self.eps),
             "alpha": torch.log1p(ndm),
             "stationary": ndm < self.stationary,

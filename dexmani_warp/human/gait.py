@@ -1,6 +1,7 @@
 """Finger-gaiting trajectories of one synthetic demonstration, vectorised over frames (numpy).
 
-The object turns about the wrist z axis by theta(t) (right-hand rule, d = +z). Each participating digit holds
+The object turns about the wrist z axis by theta(t) (right-hand rule: theta > 0 about +z, theta < 0 about -z;
+the gait is symmetric in time, so a decreasing theta is the mirrored gait). Each participating digit holds
 a material point of the grip surface while in contact (so the contact moves with the object), and once per
 gait cycle releases: it lifts off along the surface normal, travels back along a C1 cubic Hermite path and
 re-contacts. Releases are staggered so only one digit is off at a time; at least two digits are always in
@@ -148,9 +149,26 @@ def _reachable_angles(model: HandModel, spec: ObjectSpec, c, z, phis, sweep, lif
     return ok.reshape(len(phis), -1, 5).all(1).T
 
 
-def plan_gait(spec: ObjectSpec, model: HandModel, rng: np.random.Generator, *, tries: int = 200) -> GaitPlan:
+# Object rotation per gait cycle [rad]. Each digit holds its contact for (1 - release) of a cycle, so a digit
+# re-grasps once per cycle: at 0.5-1.0 rad/s and 0.8-1.6 rad per cycle a 4-digit grip switches its contact set
+# about 2-10 times per second (each release is one switch off and one back on), and a fingertip slides 1.5-3
+# cm over a 2 cm cap per stroke, the travel of a human fingertip before it must re-grasp. The planner shrinks
+# the cycle (down to CYCLE_SHRINK of the drawn value) when an object is too large for such strokes.
+CYCLE_RANGE = (0.8, 1.6)
+CYCLE_SHRINK = 0.25
+
+
+def plan_gait(
+    spec: ObjectSpec,
+    model: HandModel,
+    rng: np.random.Generator,
+    *,
+    tries: int = 200,
+    cycle_range: tuple[float, float] = CYCLE_RANGE,
+) -> GaitPlan:
     """Sample a feasible gait plan: reachable arcs, joint limits kept, digits apart, the hand outside the
-    object.
+    object. The gait cycle is drawn from ``cycle_range`` [rad] and shrinks linearly over the first half of the
+    tries (to ``CYCLE_SHRINK`` of the draw, where it stays) so large objects still find shorter strokes.
 
     Raises RuntimeError naming the object when nothing feasible is found in ``tries`` placements.
     """
@@ -159,13 +177,15 @@ def plan_gait(spec: ObjectSpec, model: HandModel, rng: np.random.Generator, *, t
     s = model.hand_length / 0.19
     phis = np.linspace(-np.pi, np.pi, 90, endpoint=False)
     rad = float(np.mean(np.linalg.norm(surface_point(shape, np.linspace(0, 2 * np.pi, 16))[0], axis=1)))
-    for _ in range(tries):
+    for attempt in range(tries):
+        shrink = max(CYCLE_SHRINK, 1.0 - (1.0 - CYCLE_SHRINK) * attempt / max(1, tries // 2))
         c = np.array(
             [model.bases[2, 0] + rng.uniform(-0.02, 0.04) * s - 0.5 * rad, rng.uniform(-0.025, 0.01) * s]
         )
         height = rng.uniform(*spec.grip_z, 5)
         z_near = float(rng.uniform(0.01, 0.07) * s)
-        cycle, lift = float(rng.uniform(0.22, 0.38)), float(rng.uniform(0.006, 0.012))
+        cycle = float(rng.uniform(*cycle_range)) * shrink
+        lift = float(rng.uniform(0.006, 0.012))
         ok = _reachable_angles(model, spec, c, z_near + height, phis, cycle, lift)
         if not ok[:3].any(1).all():
             continue

@@ -3,8 +3,9 @@
 The paper's glove data is not public; this generator writes the same raw streams (21 Manus-order keypoints,
 wrist pose, 256 Juqiao taxels, RGB) from a kinematic finger-gaiting model (see gait.py and
 docs/human_data.md): a right hand with Buchholz segment ratios and a random size turns one of 27 objects about
-the wrist z axis, one digit releasing at a time. Recording i depends only on (seed, i), so results do not
-depend on --workers.
+the wrist z axis in either sense (recording i turns about +z when i is even, -z when odd: the axis d is in
+the file), one digit releasing at a time, each digit re-grasping 0.4-0.7 times per second. Recording i depends
+only on (seed, i), so results do not depend on --workers.
 """
 
 from __future__ import annotations
@@ -38,8 +39,16 @@ class SynthConfig:
     fps: float = 30.0
     image_size: int = 64  # 0 = no RGB
     cameras: int = 1
-    omega_min: float = 0.8  # mean object angular speed, rad/s
-    omega_max: float = 1.4
+    # re-grasps of each digit per second; the object turns at cycle * rate. 0.4-0.7 Hz: a 4-digit grip then
+    # switches its contact set 3-6 times per second, and most 4-frame windows keep one contact set (the change
+    # a robot candidate makes); a fingertip sliding 1.5-3 cm per stroke at 1-2 cm/s (gait.CYCLE_RANGE)
+    regrasp_min: float = 0.4
+    regrasp_max: float = 0.7
+    # object rotation per gait cycle [rad] (one re-grasp of every digit per cycle): see gait.CYCLE_RANGE
+    cycle_min: float = 0.8
+    cycle_max: float = 1.6
+    # turn senses about the wrist z axis: "both" (even recordings +z, odd -z), "+z" or "-z"
+    senses: str = "both"
     hand_length: tuple[float, float] = (0.17, 0.21)
     taxel_noise: float = 1.5  # counts (uint8)
     keypoint_noise: float = 0.0  # m, Gaussian; Manus keypoints come from a fixed skeleton, so 0 by default
@@ -56,8 +65,21 @@ class SynthConfig:
             raise ValueError(
                 f"image_size >= 0 and cameras in (1, 2) required, got {self.image_size}, {self.cameras}"
             )
+        if self.senses not in ("both", "+z", "-z"):
+            raise ValueError(f"senses: expected both | +z | -z, got {self.senses!r}")
+        if not 0 < self.cycle_min <= self.cycle_max or not 0 < self.regrasp_min <= self.regrasp_max:
+            raise ValueError(
+                f"cycle_min/max and regrasp_min/max: need 0 < min <= max, got {self.cycle_min}, "
+                f"{self.cycle_max}, {self.regrasp_min}, {self.regrasp_max}"
+            )
         for name in self.objects:
             get_object(name)
+
+    def sense(self, index: int) -> float:
+        """+1 when recording ``index`` turns about the wrist's +z axis, -1 about -z."""
+        if self.senses == "both":
+            return 1.0 if index % 2 == 0 else -1.0
+        return 1.0 if self.senses == "+z" else -1.0
 
 
 def _taxels(rng, gap: np.ndarray, q: np.ndarray, noise: float) -> np.ndarray:
@@ -94,12 +116,19 @@ def generate_recording(cfg: SynthConfig, index: int) -> Recording:
     spec: ObjectSpec = get_object(names[index % len(names)])
     hl = rng.uniform(*cfg.hand_length)
     model = HandModel.from_size(hl, hl * rng.uniform(0.42, 0.48))
-    T = int(rng.integers(cfg.frames_min, cfg.frames_max + 1))
-    omega = rng.uniform(cfg.omega_min, cfg.omega_max) * (1.0 + 0.25 * smooth_noise(rng, T, 1, knots=6)[:, 0])
-    theta = np.concatenate([[0.0], np.cumsum(omega[:-1] / cfg.fps)])
-    theta *= max(1.0, 1.05 * 2 * np.pi / theta[-1])  # at least one full turn per episode, even when short
+    T0 = int(rng.integers(cfg.frames_min, cfg.frames_max + 1))
+    regrasp = rng.uniform(cfg.regrasp_min, cfg.regrasp_max)
+    sense = cfg.sense(index)
     for _ in range(_PLAN_ATTEMPTS):  # the planner checks one turn; accept only if the whole episode is clean
-        plan = plan_gait(spec, model, rng, tries=400)
+        plan = plan_gait(spec, model, rng, tries=400, cycle_range=(cfg.cycle_min, cfg.cycle_max))
+        # the pace: every digit re-grasps `regrasp` times per second, so the object turns at cycle * regrasp;
+        # a slow (short-stroke) grip gets a longer recording, up to 2x, for its full turn
+        omega_mean = plan.cycle * regrasp
+        T = int(min(2 * T0, max(T0, np.ceil(1.05 * 2 * np.pi * cfg.fps / omega_mean))))
+        omega = omega_mean * (1.0 + 0.25 * smooth_noise(rng, T, 1, knots=6)[:, 0])
+        theta = np.concatenate([[0.0], np.cumsum(omega[:-1] / cfg.fps)])
+        theta *= max(1.0, 1.05 * 2 * np.pi / theta[-1])  # at least one full turn per episode
+        theta = sense * theta  # the mirrored gait for -z: the same contacts, traversed backwards in time
         out = rollout(plan, spec, model, theta, rng)
         if out["reachable"].all():
             d, mask = hand_object_clearance(spec, model, out["keypoints"], theta, plan)
@@ -131,7 +160,7 @@ def generate_recording(cfg: SynthConfig, index: int) -> Recording:
         task=spec.task,
         object_id=spec.object_id,
         subject_id=subject,
-        axis=np.array([0.0, 0.0, 1.0]),
+        axis=np.array([0.0, 0.0, sense]),
         object_name=spec.name,
         rgb=rgb,
         object_pose=obj.astype(np.float32),
@@ -144,9 +173,27 @@ def generate_recording(cfg: SynthConfig, index: int) -> Recording:
             "active_digits": plan.active.astype(int).tolist(),
             "object_center_wrist": c3.tolist(),
             "gait_cycle_rad": plan.cycle,
+            "turn_sense": sense,
+            "regrasp_hz": regrasp,
+            "contact_switches_per_s": contact_switch_rate(out["in_contact"], cfg.fps),
             "pad_compression_m": plan.press,
         },
     )
+
+
+def contact_switch_rate(in_contact: np.ndarray, fps: float) -> float:
+    """Contact-set switches per second of contact states [T,5] bool (a digit going off or on counts once)."""
+    changes = (in_contact[1:] != in_contact[:-1]).any(-1).sum()
+    return float(changes) * fps / max(1, in_contact.shape[0] - 1)
+
+
+def fixed_contact_share(in_contact: np.ndarray, delta: int) -> float:
+    """Share of windows (t, t + delta) of contact states [T,5] bool in which the contact set never changes."""
+    T = in_contact.shape[0]
+    if T <= delta:
+        return float("nan")
+    switch = np.concatenate([[0], np.cumsum((in_contact[1:] != in_contact[:-1]).any(-1))])
+    return float(np.mean(switch[delta:] == switch[:-delta]))
 
 
 def _work(args) -> tuple[str, int]:

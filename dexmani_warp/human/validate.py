@@ -76,6 +76,7 @@ def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
         obj = None if rf.object_pose is None else rf.object_pose[()].astype(np.float64)
         taxels = rf.taxels[()]
         fps, shape, name = rf.fps, rf.object_shape, rf.object_name
+        axis = np.asarray(rf.axis, np.float64)
         kw = K.to_wrist(kp)
         model = _hand_model(rf, kw)
     rep: dict = {"recording": str(path), "object": name, "frames": int(kp.shape[0]), "fps": fps}
@@ -92,7 +93,8 @@ def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
         rel = Rotation.from_quat(wrist[:, 3:]).inv() * Rotation.from_quat(obj[:, 3:])
         rv = rel.as_rotvec()
         theta = np.unwrap(np.arctan2(rel.as_matrix()[:, 1, 0], rel.as_matrix()[:, 0, 0]))
-        rep["rotation_rad"] = float(theta[-1] - theta[0])
+        # turned about the recording's axis d (its sense: +z or -z of the wrist)
+        rep["rotation_rad"] = float((theta[-1] - theta[0]) * np.sign(axis[2] or 1.0))
         rep["off_axis_rotation_max_rad"] = float(np.linalg.norm(rv[:, :2], axis=1).max())
     else:
         rep["rotation_rad"] = None

@@ -74,6 +74,10 @@ class PriorConfig:
     num_negatives: int = 8  # K
     negatives: NegativeMix = field(default_factory=NegativeMix)
     tau: float = 0.1
+    # manipulability variants: the directional terms (energy, direction, magnitude) use only windows whose
+    # contact set stays fixed over (t, t + delta]: a robot candidate keeps the current contact set (paper
+    # Eq. 9), so a change across a contact switch (|dm| ~ 8 against ~0.3 without) is not one it can make
+    fixed_contacts_only: bool = True
     weights: LossWeights = field(default_factory=LossWeights)
     # --- optimisation
     epochs: int = 100  # paper: 400 (the default preset is also capped by --max-minutes)

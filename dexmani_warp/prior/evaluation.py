@@ -4,7 +4,9 @@ Works with a training ``PriorModel`` or a ``FrozenPrior`` (both expose ``encode`
 ``magnitude_of``). Metrics over valid frames (not stationary / degenerate):
 
 - ``rank_acc``: the demonstrated direction has the lowest energy among the K+1 candidates (training sampler)
-- ``reversed_acc``: E(v+) < E(-v+)
+- ``reversed_acc``: E(v+ | d) < E(-v+ | d)
+- ``flipped_d_acc``: E(-v+ | -d) < E(v+ | -d): with the turn sense flipped the prior prefers the mirrored
+  change (the demonstrations of one sense are the other's, traversed backwards)
 - ``energy_gap``: mean energy of 8 random unit directions minus E(v+) (energy units; τ = 0.1 scale)
 - ``magnitude_mae``: |alpha_hat - alpha| over all frames
 """
@@ -56,6 +58,8 @@ def evaluate_prior(
             add("reversed_acc", (e_neg[:, 0] > e_pos).float())
             add("energy_gap", e_rnd.mean(1) - e_pos)
             add("random_neg_acc", (e_neg[:, kinds == KIND_RANDOM].min(1).values > e_pos).float())
+            e_flip = prior.energy(torch.stack([vp, -vp], 1), zv, m, -d)
+            add("flipped_d_acc", (e_flip[:, 1] < e_flip[:, 0]).float())
     prior.train(was_training)
     out = {"frames": float(n_all), "valid_frames": float(n_valid)}
     for k, v in sums.items():

@@ -45,6 +45,8 @@ def select_targets(cfg: PriorConfig, batch: dict[str, torch.Tensor]) -> Targets:
                 batch["action_future"],
             )
         invalid = batch["stationary"].bool() | batch["degenerate"].bool()
+        if cfg.fixed_contacts_only:
+            invalid = invalid | ~batch["fixed_contacts"].bool()
         return Targets(batch["m_t"], batch["v_pos"], batch["alpha"], ~invalid, batch["m_future"])
     except KeyError as e:
         raise KeyError(f"batch: missing key {e} needed by variant {cfg.variant!r}") from None

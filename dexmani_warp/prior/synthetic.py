@@ -48,6 +48,7 @@ def synthetic_batch(
         "alpha": alpha,
         "stationary": stationary,
         "degenerate": degenerate,
+        "fixed_contacts": torch.ones(b, dtype=torch.bool),
         "m_future": m_t[:, None] + steps * (torch.expm1(alpha) / 4)[:, None, None] * v_pos[:, None],
         "action": action,
         "action_future": action[:, None] + steps * 0.02 * a_dir[:, None],

@@ -21,6 +21,7 @@ SHAPES = {
     "alpha": ((B,), torch.float32),
     "stationary": ((B,), torch.bool),
     "degenerate": ((B,), torch.bool),
+    "fixed_contacts": ((B,), torch.bool),
     "m_future": ((B, 4, 6), torch.float32),
     "action": ((B, 20), torch.float32),
     "action_future": ((B, 4, 20), torch.float32),
@@ -44,7 +45,9 @@ def test_batch_contract(ds, tiny_root):
     for k, (shape, dtype) in SHAPES.items():
         assert tuple(b[k].shape) == shape and b[k].dtype == dtype, k
     assert all(cache_path(p).exists() for p in list_recordings(tiny_root))
-    torch.testing.assert_close(b["d"], torch.tensor([[0.0, 0.0, 1.0]]).expand(B, 3))
+    # d is the recording's turn axis with its sense: recording 0 turns about +z, recording 1 about -z
+    sense = 1.0 - 2.0 * (b["recording"] % 2).float()
+    torch.testing.assert_close(b["d"], torch.stack([0 * sense, 0 * sense, sense], -1))
     assert b["rgb"].float().std() > 5  # real images, not zeros
     assert set(b["tactile"].unique().tolist()) <= {0.0, 1.0}
     assert torch.all(b["t"] >= H - 1)
@@ -66,8 +69,12 @@ def test_windows_match_labels(ds):
         np.testing.assert_array_equal(b["tactile"][sel][:, -1].numpy(), lab["contact"][tr])
         np.testing.assert_array_equal(b["tactile"][sel][:, 0].numpy(), lab["contact"][tr - H + 1])
         np.testing.assert_array_equal(b["action"][sel].numpy(), lab["q"][tr])
+        c = lab["contact"]
+        fixed = np.all([np.all(c[tr + k] == c[tr], -1) for k in range(1, 5)], 0)
+        np.testing.assert_array_equal(b["fixed_contacts"][sel].numpy(), fixed)
         T = len(lab["m"])
         assert tr.min() == H - 1 and tr.max() == T - 17  # full history and future (stride 4 x horizon 4)
+    assert 0.1 < b["fixed_contacts"].float().mean() < 1.0  # windows with one contact set exist
     nonstat = ~b["a_stationary"]
     torch.testing.assert_close(b["a_dir"][nonstat].norm(dim=1), torch.ones(int(nonstat.sum())))
 

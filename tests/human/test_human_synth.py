@@ -29,9 +29,12 @@ def test_deterministic_by_seed():
     assert c.keypoints.shape != a.keypoints.shape or not np.allclose(c.keypoints, a.keypoints)
 
 
-@pytest.mark.parametrize("index", [0, 2])
+@pytest.mark.parametrize("index", [0, 1])
 def test_recording_invariants(index):
+    """Even recordings turn about the wrist's +z axis, odd ones about -z (the mirrored gait); d says which."""
     rec = generate_recording(CFG, index)
+    sense = 1.0 if index % 2 == 0 else -1.0
+    np.testing.assert_array_equal(rec.axis, [0.0, 0.0, sense])
     kw = K.to_wrist(rec.keypoints)
     bl = K.bone_lengths(rec.keypoints)
     assert bl.std(0).max() < 1e-6  # a rigid skeleton
@@ -43,8 +46,28 @@ def test_recording_invariants(index):
     rel = Rotation.from_quat(rec.wrist_pose[:, 3:]).inv() * Rotation.from_quat(rec.object_pose[:, 3:])
     m = rel.as_matrix()
     theta = np.unwrap(np.arctan2(m[:, 1, 0], m[:, 0, 0]))
-    assert theta[-1] - theta[0] >= 2 * np.pi  # >= one turn about +z of the wrist (d)
-    assert np.all(np.diff(theta) > 0)
+    assert sense * (theta[-1] - theta[0]) >= 2 * np.pi  # >= one turn about d
+    assert np.all(sense * np.diff(theta) > 0)
+
+
+def test_gait_pace_leaves_windows_with_a_fixed_contact_set():
+    """The default pace re-grasps a few times per second, not 13-26 times: most 4-frame windows keep their
+    contact set (the only kind of change a robot candidate action can make)."""
+    from dexmani_warp.human.synth import contact_switch_rate, fixed_contact_share
+
+    rates, shares = [], []
+    full = SynthConfig(recordings=2, seed=0, image_size=0)  # full-length recordings (500-600 frames)
+    for index in range(2):
+        rec = generate_recording(full, index)
+        contact, _, _ = fingertip_contacts(rec.taxels)
+        rates.append(contact_switch_rate(contact, rec.fps))
+        shares.append(fixed_contact_share(contact, 4))
+        assert rec.generator["contact_switches_per_s"] == pytest.approx(rates[-1], abs=2.0)
+    assert max(rates) < 6.0, rates
+    assert min(shares) > 0.4, shares
+    c = np.zeros((9, 5), bool)
+    c[4:, 0] = True  # one switch between frames 3 and 4
+    assert contact_switch_rate(c, 8.0) == 1.0 and fixed_contact_share(c, 2) == pytest.approx(5 / 7)
 
 
 def test_contacts_move_with_object_and_one_finger_releases_at_a_time():
@@ -72,6 +95,8 @@ def test_contacts_move_with_object_and_one_finger_releases_at_a_time():
 def test_config_errors_and_cli(tmp_path):
     with pytest.raises(ValueError, match="frames_min"):
         SynthConfig(frames_min=10, frames_max=5)
+    with pytest.raises(ValueError, match="senses"):
+        SynthConfig(senses="cw")
     with pytest.raises(KeyError, match="unknown"):
         SynthConfig(objects=("teapot",))
     main(["--out", str(tmp_path), "--recordings", "1", "--frames-min", "40", "--frames-max", "40",
