@@ -144,3 +144,36 @@ def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
 
     r = mod.peaks("cap", "leap", 2, 3, "smooth", "cpu", SimCfg())  # [steps x worlds] samples each
     assert r["contacts"].shape == r["rows"].shape == (6,)
+
+
+def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
+    """Replicated worlds hold their source's state exactly (same action -> same turn), and the probe writes
+    its figures for the states with a bias."""
+    import torch
+
+    mod = _load("guidance_signal")
+    from dexmani_warp.tasks import make_env
+
+    name = json.loads((BENCH.parent / "assets_usd/objects/cap/seen/manifest.json").read_text())
+    name = (name["objects"] if isinstance(name, dict) else name)[0]["name"]
+    env = make_env("cap", "leap", 4, "cpu", seed=0, objects=(name,))  # one object in every world
+    for _ in range(5):
+        env.step(0.1 * torch.randn(4, env.num_actions))
+
+    class NoWrapper:
+        pass
+
+    mod.replicate_states(env, NoWrapper(), torch.tensor([0, 0, 0, 0]), torch.arange(4))
+    theta0 = env.theta.clone()
+    assert torch.equal(env._q[1], env._q[0]) and torch.equal(env.m_t[3], env.m_t[0])
+    a = torch.full((4, env.num_actions), 0.2)
+    env.step(a)
+    dt = env.theta - theta0
+    assert torch.allclose(dt, dt[:1].expand(4), atol=1e-5), dt
+    out = tmp_path / "signal.json"
+    mod.main(["--random", "--action-std", "0.1", "--device", "cpu", "--states", "2", "--warmup", "8",
+              "--json", str(out)])  # fmt: skip
+    res = json.loads(out.read_text())
+    assert res["states"] == 2 and 0.0 <= res["active_share"] <= 1.0 and res["phantom_rate"] <= 0.01
+    for k in ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "random_gain_vs_mean"):
+        assert set(res[k]) == {"mean", "sem", "n"}

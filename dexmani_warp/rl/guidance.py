@@ -221,6 +221,19 @@ class Guidance:
         return self.prior.energy(v_hat, z, m, d)
 
     @torch.no_grad()
+    def score(self, ctx: GuidanceContext, cand: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Scores of given candidate actions cand [N,K,A] under this guidance's mode (not ``zero``) ->
+        (score [N,K] with +inf where invalid, valid [N,K] bool, v_hat [N,K,Dd])."""
+        if self.cfg.mode == "zero":
+            raise ValueError("guidance mode 'zero' scores nothing")
+        self._rng(cand.device)
+        q_tar = self.action_to_target(cand)
+        m_a, v_hat, valid = self._descriptor_change(ctx, q_tar)
+        enough = ctx.active.sum(-1) >= self.cfg.min_contacts
+        valid = valid & enough[:, None]
+        return torch.where(valid, self._score(ctx, m_a, v_hat).float(), torch.inf), valid, v_hat
+
+    @torch.no_grad()
     def __call__(self, ctx: GuidanceContext, a0: torch.Tensor) -> GuidanceOutput:
         """One guidance step for base actions a0 [N,A] -> GuidanceOutput (b [N,A] etc.)."""
         a0 = a0.detach()
@@ -232,11 +245,7 @@ class Guidance:
             v0 = torch.zeros(n, k1, ctx.m.shape[-1], device=a0.device)
             idx = torch.zeros(n, dtype=torch.long, device=a0.device)
             return GuidanceOutput(torch.zeros_like(a0), cand, inf, none, v0, idx, none[:, 0])
-        q_tar = self.action_to_target(cand)
-        m_a, v_hat, valid = self._descriptor_change(ctx, q_tar)
-        enough = ctx.active.sum(-1) >= self.cfg.min_contacts
-        valid = valid & enough[:, None]
-        score = torch.where(valid, self._score(ctx, m_a, v_hat).float(), torch.inf)
+        score, valid, v_hat = self.score(ctx, cand)
         index = score.argmin(-1)
         a_star = cand.gather(1, index[:, None, None].expand(n, 1, a))[:, 0]
         has = valid.any(-1)

@@ -73,3 +73,26 @@ def test_export_cli_on_a_trained_checkpoint(env, tmp_path):
     with torch.no_grad():
         torch.testing.assert_close(jit(x, xi), export.deployment_module(actor)(x, xi), atol=1e-5, rtol=0)
     assert (out / "policy.onnx").is_file()
+
+
+@pytest.mark.parametrize("method", ["ppo", "vt", "vtm", "vta", "vta-e", "dexmani"])
+def test_each_method_sees_the_papers_inputs(env, method):
+    """PPO: proprioception + tactile (+ last action); VT/VTM add z; VTA adds h(q); the residual methods add
+    their descriptor (m_t for DexMani, h(q) for VTA-E), a0 and b in the residual. m_t reaches DexMani only."""
+    from dexmani_warp.rl.methods import METHODS
+
+    assert method in METHODS
+    D = env.num_actions
+    prior = None if method == "ppo" else tiny_frozen_prior({"vta-e": "vta-e"}.get(method, method))
+    wenv, rcfg = build_method(method, env, prior, MethodConfig())
+    obs = wenv.get_observations()
+    assert obs["policy"].shape[-1] == 2 * D + 5 + D  # q, qd, tactile, last action: no m_t, no fingertips
+    actor = rcfg["obs_groups"]["actor"]
+    want = {"ppo": ["policy"], "vt": ["z", "policy"], "vtm": ["z", "policy"], "vta": ["z", "policy", "manip"],
+            "vta-e": ["z", "policy", "manip", "guidance"], "dexmani": ["z", "policy", "manip", "guidance"]}
+    assert actor == want[method]
+    if "manip" in actor:
+        assert obs["manip"].shape[-1] == (6 if method == "dexmani" else 20)
+    if method in ("dexmani", "vta-e"):  # the MLPs: base(z, policy), residual(base input, manip, a0, b)
+        assert rcfg["actor"]["base_groups"] == ["z", "policy"] and rcfg["actor"]["residual_groups"] == ["manip"]
+    assert rcfg["obs_groups"]["critic"][0] == "critic"  # one critic input for every method

@@ -1,0 +1,224 @@
+"""Does the guidance point where the object turns? A probe of the prior's signal on the robot.
+
+    python bench/guidance_signal.py --checkpoint runs/cap_leap_ppo/checkpoint.pt --task cap --hand leap
+    python bench/guidance_signal.py --random --device cpu --states 4 --warmup 5       # tiny CPU check
+
+States: ``--states`` S worlds run a policy (a PPO checkpoint's mean action, or random actions N(0, s^2), s = --action-std)
+for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate worlds (S x 9 worlds
+in all; each group of 9 worlds copies its first world's simulator, task and camera state), the guidance
+scores the candidates a_k = a0 + xi_k of the state (a0 = the policy's action), world k executes candidate k
+for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is measured.
+
+Per state with a bias (>= 2 sensed contacts and >= 3 valid candidates), reported as mean ± standard error:
+
+- ``spearman``: rank correlation of -E (low energy = preferred) with Δθ over the valid candidates
+- ``gain_vs_mean`` / ``gain_vs_a0``: Δθ of the lowest-energy candidate minus the mean Δθ of the valid
+  candidates / minus Δθ of a0 itself [rad]; the same for the greedy-M choice (max d^T M^-1 d) and a random
+  valid candidate, the comparisons that say whether the energy knows more than either
+- ``active_share``: states with a bias at all; ``spread``: std of Δθ over a state's candidates [rad]
+
+The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
+can be probed with an older prior or sensor. Writes ``--json`` with device, versions and settings.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+import numpy as np
+import torch
+
+
+def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
+    """Copy rows src -> dst of every [n, ...] tensor attribute of ``obj`` (simulator views included)."""
+    for name, v in vars(obj).items():
+        if isinstance(v, torch.Tensor) and v.dim() >= 1 and v.shape[0] == n and name != "task_axis":
+            v[dst] = v[src]
+
+
+def replicate_states(env, wenv, src: torch.Tensor, dst: torch.Tensor) -> None:
+    """Worlds ``dst`` take the full state of worlds ``src`` (joints, targets, task and sensing buffers,
+    warm start, frame history and z) and the kinematics are recomputed."""
+    import newton
+
+    n = env.num_envs
+    _copy_rows(env, src, dst, n)
+    env.forces.normal[dst] = env.forces.normal[src]
+    newton.eval_fk(env.model, env.state.joint_q, env.state.joint_qd, env.state)
+    env.kin.update(env.state)
+    for name in ("_rgb_hist", "_tac_hist", "_z"):
+        v = getattr(wenv, name, None)
+        if v is not None:
+            v[dst] = v[src]
+
+
+def _spearman(x: np.ndarray, y: np.ndarray) -> float:
+    from scipy.stats import spearmanr
+
+    if np.ptp(x) == 0 or np.ptp(y) == 0:
+        return float("nan")
+    return float(spearmanr(x, y).statistic)
+
+
+def _mean_sem(xs) -> dict:
+    a = np.asarray([x for x in xs if np.isfinite(x)], np.float64)
+    if a.size == 0:
+        return {"mean": float("nan"), "sem": float("nan"), "n": 0}
+    return {"mean": float(a.mean()), "sem": float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else 0.0,
+            "n": int(a.size)}  # fmt: skip
+
+
+def load_policy(checkpoint: str, env, device: str):
+    """Mean action of a PPO checkpoint (``train/run.py``'s checkpoint.pt) on ``env``'s observations."""
+    from rsl_rl.runners import OnPolicyRunner
+
+    from dexmani_warp.rl.ppo import ppo_preset
+
+    runner = OnPolicyRunner(env, ppo_preset("throughput").to_runner_cfg(run_name="probe"), log_dir=None,
+                            device=device)  # fmt: skip
+    runner.load(checkpoint, map_location=device)
+    return runner.get_inference_policy(device=device)
+
+
+@torch.inference_mode()
+def probe(args) -> dict:
+    from dexmani_warp.prior.export import load_frozen_prior
+    from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, unpack_context
+    from dexmani_warp.rl.methods import MethodConfig, build_method
+    from dexmani_warp.tasks import make_env
+    from dexmani_warp.tasks.cfg import ObsCfg
+
+    device = args.device
+    gcfg = GuidanceConfig(seed=args.seed)
+    C = gcfg.num_candidates + 1
+    S, N = args.states, args.states * C
+    env = make_env(args.task, args.hand, N, device, seed=args.seed, obs=ObsCfg(tactile_model=args.tactile_model))
+    prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
+    wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=gcfg))
+    guid: Guidance = runner_cfg["actor"]["guidance"]
+    greedy = Guidance(GuidanceConfig(mode="greedy-m", seed=args.seed), None, guid.kinematics,
+                      guid.action_to_target)  # fmt: skip
+    A = env.num_actions
+    policy = load_policy(args.checkpoint, env, device) if args.checkpoint else None
+    gen = torch.Generator(device=device).manual_seed(args.seed)
+
+    def act(obs) -> torch.Tensor:
+        if policy is None:
+            return (args.action_std * torch.randn(N, A, device=device, generator=gen)).clamp(-1, 1)
+        return policy(obs).clamp(-1, 1)
+
+    def step(a: torch.Tensor):
+        u = torch.cat([a, torch.zeros(N, 2 * A, device=device)], -1)  # residual [a0, Δa = 0, b]
+        return wenv.step(u)
+
+    obs = wenv.get_observations()
+    for _ in range(args.warmup):
+        obs, _, _, _ = step(act(obs))
+    a0 = act(obs)
+    src_of = torch.arange(N, device=device) // C * C  # each world's group source
+    replicate_states(env, wenv, src_of, torch.arange(N, device=device))
+    src = torch.arange(S, device=device) * C
+    D = wenv.num_dofs
+    ctx = unpack_context(obs["guidance"][src], D, obs["manip"][src], obs["z"][src])
+    out = guid(ctx, a0[src])
+    cand = out.candidates  # [S, C, A], index 0 = a0
+    energy = out.score
+    g_score, g_valid, _ = greedy.score(ctx, cand)
+    theta0 = env.theta.clone()
+    alive = torch.ones(N, dtype=torch.bool, device=device)
+    for _ in range(args.k_steps):
+        _, _, dones, _ = step(cand.reshape(N, A))
+        alive &= ~dones.bool()
+    dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
+    alive = alive.reshape(S, C).all(-1).cpu().numpy()
+    valid = out.valid.cpu().numpy()
+    E, G, g_ok = energy.cpu().numpy(), g_score.cpu().numpy(), g_valid.cpu().numpy()
+    has = out.has_guidance.cpu().numpy()
+    same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
+    rng = np.random.default_rng(args.seed)
+    rows = {k: [] for k in ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
+                            "random_gain_vs_mean", "spread")}  # fmt: skip
+    used = 0
+    for s in range(S):
+        ok = valid[s]
+        if not (has[s] and alive[s] and same_obj[s] and ok.sum() >= 3):
+            continue
+        used += 1
+        dt = dtheta[s]
+        idx = np.flatnonzero(ok)
+        rows["spearman"].append(_spearman(-E[s, idx], dt[idx]))
+        best = idx[np.argmin(E[s, idx])]
+        rows["gain_vs_mean"].append(dt[best] - dt[idx].mean())
+        rows["gain_vs_a0"].append(dt[best] - dt[0])
+        gi = np.flatnonzero(g_ok[s])
+        if gi.size:
+            gb = gi[np.argmin(G[s, gi])]
+            rows["greedy_gain_vs_mean"].append(dt[gb] - dt[idx].mean())
+            rows["greedy_gain_vs_a0"].append(dt[gb] - dt[0])
+        rows["random_gain_vs_mean"].append(dt[rng.choice(idx)] - dt[idx].mean())
+        rows["spread"].append(dt.std())
+    b = out.b.abs().amax(-1).cpu().numpy()
+    result = {k: _mean_sem(v) for k, v in rows.items()}
+    result.update(
+        states=S, states_used=used, active_share=float(has.mean()), bias_at_clip_share=float(
+            (b[has] >= gcfg.b_max - 1e-6).mean()) if has.any() else float("nan"),
+        contacts_mean=float(ctx.active.float().sum(-1).mean()),
+        phantom_rate=env.pop_episode_stats()["phantom_rate"],
+    )  # fmt: skip
+    return result
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    src = ap.add_mutually_exclusive_group(required=True)
+    src.add_argument("--checkpoint", help="PPO checkpoint.pt whose mean action makes the states")
+    src.add_argument("--random", action="store_true", help="states from random actions N(0, --action-std)")
+    ap.add_argument("--action-std", type=float, default=0.8, help="std of --random actions (0.8)")
+    ap.add_argument("--task", default="cap", choices=("cap", "rotate", "faucet"))
+    ap.add_argument("--hand", default="leap")
+    ap.add_argument("--prior", default=None, help="frozen dexmani prior (default: the shipped one)")
+    ap.add_argument("--tactile-model", default="proportional", choices=("proportional", "literal"))
+    ap.add_argument("--states", type=int, default=512, help="states probed (x 9 worlds)")
+    ap.add_argument("--warmup", type=int, default=60, help="control steps before the probe")
+    ap.add_argument("--k-steps", type=int, default=2, help="control steps each candidate is held")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    ap.add_argument("--json", default=None, help="write the result here")
+    args = ap.parse_args(argv)
+    from dexmani_warp.prior.export import default_prior_path
+
+    args.prior = args.prior or str(default_prior_path("dexmani"))
+    for path, what in ((args.prior, "--prior"), (args.checkpoint, "--checkpoint")):
+        if path and not os.path.isfile(path):
+            raise SystemExit(f"{what} {path}: no such file")
+    t0 = time.time()
+    torch.set_num_threads(max(1, torch.get_num_threads()))
+    res = probe(args)
+    import newton
+    import warp as wp
+
+    dev = torch.cuda.get_device_name() if str(args.device).startswith("cuda") else "cpu"
+    meta = {"device": dev, "torch": torch.__version__, "warp": wp.__version__, "newton": newton.__version__,
+            "settings": {k: v for k, v in vars(args).items()}, "seconds": round(time.time() - t0, 1)}  # fmt: skip
+    res = {**meta, **res}
+    for k in ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
+              "random_gain_vs_mean", "spread"):  # fmt: skip
+        r = res[k]
+        print(f"{k:22s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
+    print(f"states used {res['states_used']}/{res['states']}, active share {res['active_share']:.3f}, "
+          f"bias at clip {res['bias_at_clip_share']:.3f}, contacts {res['contacts_mean']:.2f}, "
+          f"phantom rate {res['phantom_rate']:.4f}; device {dev}")  # fmt: skip
+    if args.json:
+        tmp = args.json + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(res, f, indent=1)
+        os.replace(tmp, args.json)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
