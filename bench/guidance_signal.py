@@ -86,11 +86,12 @@ def load_policy(checkpoint: str, env, device: str):
 
 @torch.inference_mode()
 def probe(args) -> dict:
+    from dexmani_warp.tasks import make_env
+    from dexmani_warp.tasks.cfg import ObsCfg
+
     from dexmani_warp.prior.export import load_frozen_prior
     from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, unpack_context
     from dexmani_warp.rl.methods import MethodConfig, build_method
-    from dexmani_warp.tasks import make_env
-    from dexmani_warp.tasks.cfg import ObsCfg
 
     device = args.device
     gcfg = GuidanceConfig(seed=args.seed)

@@ -317,7 +317,10 @@ class DexRotationEnv(VecEnv):
 
     def apply_actions(self, actions: torch.Tensor) -> torch.Tensor:
         """Actions [N, D] in [-1, 1] -> joint targets of the next physics step; returns the clean actions."""
-        a = torch.nan_to_num(actions.to(self.device), 0.0).clamp(-1.0, 1.0)
+        a = torch.nan_to_num(actions.to(self.device), 0.0)
+        if self.cfg.action_noise > 0.0:
+            a = a + self.cfg.action_noise * torch.randn(a.shape, generator=self._gen, device=self.device)
+        a = a.clamp(-1.0, 1.0)
         ema = self.cfg.action_ema
         self._q_tar = ema * self.action_to_target(a) + (1.0 - ema) * self._q_tar
         if self._mimic is not None:

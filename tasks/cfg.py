@@ -209,6 +209,9 @@ class TaskCfg:
     # fingertip points, m_t and the object's state); False = the critic sees what the actor sees. The same
     # for every method, so a comparison of methods never differs in what the critic knows
     privileged_critic: bool = True
+    # std of Gaussian noise added to every action before it is clipped and executed (VTDexManip: 0.05);
+    # 0 = the policy's action exactly
+    action_noise: float = 0.0
     seed: int = 0
     sim: SimCfg = field(default_factory=SimCfg)
     obs: ObsCfg = field(default_factory=ObsCfg)
@@ -223,6 +226,8 @@ class TaskCfg:
         for name in ("num_envs", "episode_length"):
             if getattr(self, name) < 1:
                 raise ValueError(f"TaskCfg.{name}: must be >= 1, got {getattr(self, name)}")
+        if not self.action_noise >= 0.0:
+            raise ValueError(f"TaskCfg.action_noise: must be >= 0, got {self.action_noise}")
         if not 0.0 < self.action_ema <= 1.0:
             raise ValueError(f"TaskCfg.action_ema: must be in (0, 1], got {self.action_ema}")
         want = RotateRewardCfg if self.task == "rotate" else CapRewardCfg
@@ -231,6 +236,59 @@ class TaskCfg:
                 f"TaskCfg.reward: task {self.task!r} needs {want.__name__}, got {type(self.reward).__name__}"
             )
         self.sim.substeps  # noqa: B018 - validates dt against the control rate
+
+
+# Experiment protocols: TaskCfg settings that an experiment fixes for every method (train/run.py --protocol).
+# "paper": what VTDexManip's environments (which the paper adapts) give PPO: no privileged critic, action
+# noise 0.05, a wider reset of the hand's joints; docs/experiments.md has the calibration runs behind it.
+PROTOCOLS: dict[str, dict] = {
+    "default": {},
+    "paper": {"privileged_critic": False, "action_noise": 0.05, "reset.joint_noise": 0.3},
+}
+
+
+def task_overrides(items: list[str] | tuple[str, ...] = (), protocol: str = "default") -> dict:
+    """``make_env`` keyword overrides from a protocol and ``field=value`` strings (``privileged_critic=false``,
+    ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``); later items win."""
+    from dataclasses import fields, replace
+
+    if protocol not in PROTOCOLS:
+        raise ValueError(f"--protocol {protocol!r}: expected one of {sorted(PROTOCOLS)}")
+    flat = {k: str(v) for k, v in PROTOCOLS[protocol].items()}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep:
+            raise ValueError(f"--env {item!r}: expected field=value")
+        flat[key] = text
+    groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg}
+    out, sub = {}, {"reset": {}, "obs": {}}
+    for key, text in flat.items():
+        grp, _, name = key.rpartition(".")
+        cls = groups.get(grp)
+        types = {f.name: f.type for f in fields(cls)} if cls else {}
+        if name not in types or types[name] not in ("bool", "int", "float", "str"):
+            allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float")]
+            raise ValueError(
+                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.* for ResetCfg, ObsCfg)"
+            )
+        kind = types[name]
+        try:
+            if kind == "bool":
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError(text)
+                value = text.lower() in ("true", "1")
+            else:
+                value = {"int": int, "float": float, "str": str}[kind](text)
+        except ValueError:
+            raise ValueError(f"--env {key}={text}: {text!r} is not a valid {kind}") from None
+        if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
+            raise ValueError(f"--env {key}: set by its own command-line option")
+        (sub[grp] if grp else out)[name] = value
+    if sub["reset"]:
+        out["reset"] = replace(ResetCfg(), **sub["reset"])
+    if sub["obs"]:
+        out["obs"] = replace(ObsCfg(), **sub["obs"])
+    return out
 
 
 def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:

@@ -96,6 +96,20 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--episode-length", type=int, default=None, help="control steps per episode (default: task's)"
     )
+    p.add_argument(
+        "--protocol",
+        default="default",
+        help="experiment protocol (tasks.cfg.PROTOCOLS): default | paper (no privileged critic, action noise "
+        "0.05, reset joint noise 0.3 rad; docs/experiments.md); also used by the evaluation envs",
+    )
+    p.add_argument(
+        "--env",
+        nargs="*",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="task overrides after the protocol (TaskCfg fields, reset.*, obs.*), e.g. --env "
+        "privileged_critic=false reset.joint_noise=0.3 obs.tactile_model=literal",
+    )
     p.add_argument("--seed", type=int, default=0, help="base seed; torchrun rank r uses seed + r")
     p.add_argument(
         "--encode-every",
@@ -349,6 +363,12 @@ def main(argv=None) -> int:
             raise SystemExit(f"[run] {err}") from None
     if args.episode_length:
         env_kw["episode_length"] = args.episode_length
+    from dexmani_warp.tasks.cfg import task_overrides
+
+    try:
+        env_kw.update(task_overrides(args.env, args.protocol))
+    except ValueError as err:
+        raise SystemExit(f"[run] {err}") from None
     env = make_env(args.task, args.hand, num_envs, device, seed=args.seed + rank, **env_kw)
     run_name = f"{args.task}_{args.hand}_{tag}"
     train_env, cfg = build_for_method(

@@ -78,3 +78,20 @@ def test_contact_gap_follows_collide_every_unless_given():
     assert sim_cfg_from_strings(["collide_every=2", "contact_gap=0.002"]).contact_gap == 0.002
     with pytest.raises(ValueError, match="SimCfg.contact_gap"):
         SimCfg(contact_gap=-0.001)
+
+
+def test_protocols_and_task_overrides():
+    from dexmani_warp.tasks.cfg import PROTOCOLS, task_overrides
+
+    assert task_overrides() == {}
+    kw = task_overrides(protocol="paper")
+    assert kw["privileged_critic"] is False and kw["action_noise"] == 0.05 and kw["reset"].joint_noise == 0.3
+    kw = task_overrides(["reset.joint_noise=0.1", "obs.tactile_model=literal", "privileged_critic=1"], "paper")
+    assert kw["reset"].joint_noise == 0.1 and kw["obs"].tactile_model == "literal" and kw["privileged_critic"]
+    assert set(PROTOCOLS) >= {"default", "paper"}
+    for bad, msg in ((["nope=1"], "unknown field"), (["action_noise=x"], "not a valid float"),
+                     (["seed=3"], "its own command-line option"), (["reset.joint_noise"], "field=value")):
+        with pytest.raises(ValueError, match=msg):
+            task_overrides(bad)
+    with pytest.raises(ValueError, match="--protocol"):
+        task_overrides(protocol="hard")
