@@ -3,8 +3,8 @@
     python bench/guidance_signal.py --checkpoint runs/cap_leap_ppo/checkpoint.pt --task cap --hand leap
     python bench/guidance_signal.py --random --device cpu --states 4 --warmup 5       # tiny CPU check
 
-States: ``--states`` S worlds run a policy (a PPO checkpoint's mean action, or random actions N(0, s^2), s = --action-std)
-for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate worlds (S x 9 worlds
+States: ``--states`` S worlds run a policy (a PPO checkpoint's mean action, or random actions N(0, s^2),
+s = --action-std) for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate worlds (S x 9 worlds
 in all; each group of 9 worlds copies its first world's simulator, task and camera state), the guidance
 scores the candidates a_k = a0 + xi_k of the state (a0 = the policy's action), world k executes candidate k
 for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is measured.
@@ -31,6 +31,9 @@ import time
 
 import numpy as np
 import torch
+
+FIGURES = ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
+           "random_gain_vs_mean", "spread")  # fmt: skip
 
 
 def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
@@ -97,7 +100,8 @@ def probe(args) -> dict:
     gcfg = GuidanceConfig(seed=args.seed)
     C = gcfg.num_candidates + 1
     S, N = args.states, args.states * C
-    env = make_env(args.task, args.hand, N, device, seed=args.seed, obs=ObsCfg(tactile_model=args.tactile_model))
+    obs_cfg = ObsCfg(tactile_model=args.tactile_model)
+    env = make_env(args.task, args.hand, N, device, seed=args.seed, obs=obs_cfg)
     prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
     wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=gcfg))
     guid: Guidance = runner_cfg["actor"]["guidance"]
@@ -141,8 +145,7 @@ def probe(args) -> dict:
     has = out.has_guidance.cpu().numpy()
     same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
     rng = np.random.default_rng(args.seed)
-    rows = {k: [] for k in ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
-                            "random_gain_vs_mean", "spread")}  # fmt: skip
+    rows = {k: [] for k in FIGURES}
     used = 0
     for s in range(S):
         ok = valid[s]
@@ -204,10 +207,9 @@ def main(argv=None) -> int:
 
     dev = torch.cuda.get_device_name() if str(args.device).startswith("cuda") else "cpu"
     meta = {"device": dev, "torch": torch.__version__, "warp": wp.__version__, "newton": newton.__version__,
-            "settings": {k: v for k, v in vars(args).items()}, "seconds": round(time.time() - t0, 1)}  # fmt: skip
+            "settings": dict(vars(args)), "seconds": round(time.time() - t0, 1)}  # fmt: skip
     res = {**meta, **res}
-    for k in ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
-              "random_gain_vs_mean", "spread"):  # fmt: skip
+    for k in FIGURES:
         r = res[k]
         print(f"{k:22s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
     print(f"states used {res['states_used']}/{res['states']}, active share {res['active_share']:.3f}, "

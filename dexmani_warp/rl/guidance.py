@@ -221,7 +221,9 @@ class Guidance:
         return self.prior.energy(v_hat, z, m, d)
 
     @torch.no_grad()
-    def score(self, ctx: GuidanceContext, cand: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    def score(
+        self, ctx: GuidanceContext, cand: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Scores of given candidate actions cand [N,K,A] under this guidance's mode (not ``zero``) ->
         (score [N,K] with +inf where invalid, valid [N,K] bool, v_hat [N,K,Dd])."""
         if self.cfg.mode == "zero":

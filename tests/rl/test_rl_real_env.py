@@ -94,5 +94,6 @@ def test_each_method_sees_the_papers_inputs(env, method):
     if "manip" in actor:
         assert obs["manip"].shape[-1] == (6 if method == "dexmani" else 20)
     if method in ("dexmani", "vta-e"):  # the MLPs: base(z, policy), residual(base input, manip, a0, b)
-        assert rcfg["actor"]["base_groups"] == ["z", "policy"] and rcfg["actor"]["residual_groups"] == ["manip"]
+        assert rcfg["actor"]["base_groups"] == ["z", "policy"]
+        assert rcfg["actor"]["residual_groups"] == ["manip"]
     assert rcfg["obs_groups"]["critic"][0] == "critic"  # one critic input for every method

@@ -86,7 +86,8 @@ def test_protocols_and_task_overrides():
     assert task_overrides() == {}
     kw = task_overrides(protocol="paper")
     assert kw["privileged_critic"] is False and kw["action_noise"] == 0.05 and kw["reset"].joint_noise == 0.3
-    kw = task_overrides(["reset.joint_noise=0.1", "obs.tactile_model=literal", "privileged_critic=1"], "paper")
+    items = ["reset.joint_noise=0.1", "obs.tactile_model=literal", "privileged_critic=1"]
+    kw = task_overrides(items, "paper")
     assert kw["reset"].joint_noise == 0.1 and kw["obs"].tactile_model == "literal" and kw["privileged_critic"]
     assert set(PROTOCOLS) >= {"default", "paper"}
     for bad, msg in ((["nope=1"], "unknown field"), (["action_noise=x"], "not a valid float"),
