@@ -4,8 +4,9 @@
     python bench/guidance_signal.py --random --device cpu --states 4 --warmup 5       # tiny CPU check
 
 States: ``--states`` S worlds run a policy (a PPO checkpoint's mean action, or random actions N(0, s^2),
-s = --action-std) for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate worlds (S x 9 worlds
-in all; each group of 9 worlds copies its first world's simulator, task and camera state), the guidance
+s = --action-std) for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate
+worlds (S x 9 worlds in all; each group of 9 worlds copies its first world's simulator, task and camera
+state), the guidance
 scores the candidates a_k = a0 + xi_k of the state (a0 = the policy's action), world k executes candidate k
 for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is measured.
 

@@ -249,7 +249,8 @@ PROTOCOLS: dict[str, dict] = {
 
 def task_overrides(items: list[str] | tuple[str, ...] = (), protocol: str = "default") -> dict:
     """``make_env`` keyword overrides from a protocol and ``field=value`` strings
-    (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``); later items win."""
+    (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``); later items
+    win."""
     from dataclasses import fields, replace
 
     if protocol not in PROTOCOLS:
