@@ -10,13 +10,16 @@ state), the guidance
 scores the candidates a_k = a0 + xi_k of the state (a0 = the policy's action), world k executes candidate k
 for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is measured.
 
-Per state with a bias (>= 2 sensed contacts and >= 3 valid candidates), reported as mean ± standard error:
+Per state with a bias (>= 2 sensed contacts and >= 3 valid candidates), reported as mean ± standard error,
+for each score S (lower = preferred): ``energy`` (the prior, as in training), the energy with one link of
+its context replaced (``energy_flipped_d``: -d; ``energy_other_z`` / ``energy_other_m``: another state's z
+or m_t), ``greedy_m`` (max d^T M^-1 d) and ``random``:
 
-- ``spearman``: rank correlation of -E (low energy = preferred) with Δθ over the valid candidates
-- ``gain_vs_mean`` / ``gain_vs_a0``: Δθ of the lowest-energy candidate minus the mean Δθ of the valid
-  candidates / minus Δθ of a0 itself [rad]; the same for the greedy-M choice (max d^T M^-1 d) and a random
-  valid candidate, the comparisons that say whether the energy knows more than either
-- ``active_share``: states with a bias at all; ``spread``: std of Δθ over a state's candidates [rad]
+- ``<S>_spearman``: rank correlation of -S with Δθ over the valid candidates
+- ``<S>_gain_vs_mean`` / ``<S>_gain_vs_a0``: Δθ of the candidate S picks minus the mean Δθ of the valid
+  candidates / minus Δθ of a0 itself [rad]
+- ``spread``: std of Δθ over a state's candidates; ``best_gain_vs_mean``: what an oracle would gain [rad]
+- ``active_share``: states with a bias at all; ``bias_at_clip_share``: of those, |b| at its b_max clip
 
 The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
 can be probed with an older prior or sensor. Writes ``--json`` with device, versions and settings.
@@ -33,8 +36,9 @@ import time
 import numpy as np
 import torch
 
-FIGURES = ("spearman", "gain_vs_mean", "gain_vs_a0", "greedy_gain_vs_mean", "greedy_gain_vs_a0",
-           "random_gain_vs_mean", "spread")  # fmt: skip
+SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
+FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
+FIGURES += ("spread", "best_gain_vs_mean")
 
 
 def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
@@ -132,8 +136,22 @@ def probe(args) -> dict:
     ctx = unpack_context(obs["guidance"][src], D, obs["manip"][src], obs["z"][src])
     out = guid(ctx, a0[src])
     cand = out.candidates  # [S, C, A], index 0 = a0
-    energy = out.score
-    g_score, g_valid, _ = greedy.score(ctx, cand)
+    scores = {"energy": out.score}  # lower = preferred, +inf where invalid
+    q_tar = guid.action_to_target(cand)
+    _, v_hat, _ = guid._descriptor_change(ctx, q_tar)
+    roll = torch.roll(torch.arange(S, device=device), 1)  # another state's context (S > 1)
+
+    def energy_with(z=None, m=None, d=None):
+        z, m, d = (ctx.z if z is None else z), (ctx.m if m is None else m), (ctx.d if d is None else d)
+        e = prior.energy(v_hat, z, m, d)
+        return torch.where(out.valid, e.float(), torch.inf)
+
+    # one link of the context at a time: the energy's choice should change when its context is wrong
+    scores["energy_flipped_d"] = energy_with(d=-ctx.d)
+    scores["energy_other_z"] = energy_with(z=ctx.z[roll])
+    scores["energy_other_m"] = energy_with(m=ctx.m[roll])
+    scores["greedy_m"] = torch.where(out.valid, greedy.score(ctx, cand)[0], torch.inf)
+    scores["random"] = torch.where(out.valid, torch.rand(S, C, device=device, generator=gen), torch.inf)
     theta0 = env.theta.clone()
     alive = torch.ones(N, dtype=torch.bool, device=device)
     for _ in range(args.k_steps):
@@ -142,30 +160,25 @@ def probe(args) -> dict:
     dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
     alive = alive.reshape(S, C).all(-1).cpu().numpy()
     valid = out.valid.cpu().numpy()
-    E, G, g_ok = energy.cpu().numpy(), g_score.cpu().numpy(), g_valid.cpu().numpy()
+    sc = {k: v.cpu().numpy() for k, v in scores.items()}
     has = out.has_guidance.cpu().numpy()
     same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
-    rng = np.random.default_rng(args.seed)
-    rows = {k: [] for k in FIGURES}
+    rows = {f"{k}_{f}": [] for k in sc for f in ("spearman", "gain_vs_mean", "gain_vs_a0")}
+    rows["spread"], rows["best_gain_vs_mean"] = [], []
     used = 0
     for s in range(S):
-        ok = valid[s]
-        if not (has[s] and alive[s] and same_obj[s] and ok.sum() >= 3):
+        idx = np.flatnonzero(valid[s])
+        if not (has[s] and alive[s] and same_obj[s] and idx.size >= 3):
             continue
         used += 1
         dt = dtheta[s]
-        idx = np.flatnonzero(ok)
-        rows["spearman"].append(_spearman(-E[s, idx], dt[idx]))
-        best = idx[np.argmin(E[s, idx])]
-        rows["gain_vs_mean"].append(dt[best] - dt[idx].mean())
-        rows["gain_vs_a0"].append(dt[best] - dt[0])
-        gi = np.flatnonzero(g_ok[s])
-        if gi.size:
-            gb = gi[np.argmin(G[s, gi])]
-            rows["greedy_gain_vs_mean"].append(dt[gb] - dt[idx].mean())
-            rows["greedy_gain_vs_a0"].append(dt[gb] - dt[0])
-        rows["random_gain_vs_mean"].append(dt[rng.choice(idx)] - dt[idx].mean())
-        rows["spread"].append(dt.std())
+        for k, v in sc.items():
+            pick = idx[np.argmin(v[s, idx])]
+            rows[f"{k}_spearman"].append(_spearman(-v[s, idx], dt[idx]))
+            rows[f"{k}_gain_vs_mean"].append(dt[pick] - dt[idx].mean())
+            rows[f"{k}_gain_vs_a0"].append(dt[pick] - dt[0])
+        rows["spread"].append(dt[idx].std())
+        rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
     b = out.b.abs().amax(-1).cpu().numpy()
     result = {k: _mean_sem(v) for k, v in rows.items()}
     result.update(
@@ -212,7 +225,7 @@ def main(argv=None) -> int:
     res = {**meta, **res}
     for k in FIGURES:
         r = res[k]
-        print(f"{k:22s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
+        print(f"{k:30s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
     print(f"states used {res['states_used']}/{res['states']}, active share {res['active_share']:.3f}, "
           f"bias at clip {res['bias_at_clip_share']:.3f}, contacts {res['contacts_mean']:.2f}, "
           f"phantom rate {res['phantom_rate']:.4f}; device {dev}")  # fmt: skip
