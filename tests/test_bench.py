@@ -178,3 +178,15 @@ def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
     for k in mod.FIGURES:
         assert set(res[k]) == {"mean", "sem", "n"}
     assert res["energy_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
+
+
+def test_human_pace_reports_switches_and_fixed_windows(tmp_path, capsys):
+    from dexmani_warp.human.synth import SynthConfig, generate_dataset
+
+    cfg = SynthConfig(recordings=2, frames_min=150, frames_max=150, image_size=0, objects=("cap_r20",))
+    generate_dataset(cfg, tmp_path / "h", progress=False)
+    _load("human_pace").main([str(tmp_path / "h"), "--json", str(tmp_path / "pace.json")])
+    res = json.loads((tmp_path / "pace.json").read_text())
+    assert res["all"]["recordings"] == 2 and res["+z"]["recordings"] == res["-z"]["recordings"] == 1
+    assert 0.0 < res["all"]["fixed_window_share"] <= 1.0 and res["all"]["switches_per_s"]["max"] < 12.0
+    assert "fixed contact set" in capsys.readouterr().out
