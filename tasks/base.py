@@ -21,7 +21,7 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
 from dexmani_warp.interop import warp_stream
-from dexmani_warp.quat import quat_rotate, quat_rotate_inv
+from dexmani_warp.quat import quat_conjugate, quat_mul, quat_rotate, quat_rotate_inv
 
 from .cfg import TaskCfg
 from .scene import Scene
@@ -71,6 +71,12 @@ class DexRotationEnv(VecEnv):
         )
         offsets = np.array([o or (0.0, 0.0, 0.0) for o in self.hand.fingertip_offsets], dtype=np.float32)
         self.kin = FingertipKinematics(self.model, sc.tip_body, offsets, sc.hand_art, sc.wrist_pose, d)
+        # the hand's fixed root joint per world: its parent frame (joint_X_p) places the hand in the world
+        joints_per_world = self.model.joint_count // n
+        self._root_joint = torch.arange(n, device=cfg.device) * joints_per_world + sc.hands[0].joint_offset
+        self._joint_X_p = wp.to_torch(self.model.joint_X_p)  # [J,7] view
+        self._root0 = self._joint_X_p[self._root_joint].clone()  # [N,7] nominal root pose
+        self._kin_wrist = wp.to_torch(self.kin._wrist)  # [N,7] view read by the fingertip kernel
 
         # zero-copy torch views (the current state always lives in self._s0: even substep count)
         t = self._t = wp.to_torch
@@ -96,7 +102,8 @@ class DexRotationEnv(VecEnv):
         ]  # coupled joints: follower target = offset + k * leader target
         self._mimic = [torch.tensor([m[i] for m in mim], device=dev) for i in range(4)] if mim else None
         wrist = torch.tensor(sc.wrist_pose, **f32)
-        self.wrist_pos, self.wrist_quat = wrist[:, :3], wrist[:, 3:]
+        self._wrist0 = wrist.clone()  # [N,7] nominal wrist pose per world
+        self.wrist_pos, self.wrist_quat = wrist[:, :3], wrist[:, 3:]  # current (per-episode) wrist pose
         axis_w = torch.tensor(self.turn_axis_world, **f32).expand(n, 3)
         # d of the paper: the desired rotation axis with its sense [N,3], wrist frame (right-hand rule)
         self.task_axis = quat_rotate_inv(self.wrist_quat, axis_w)
@@ -377,10 +384,43 @@ class DexRotationEnv(VecEnv):
         self._reset_worlds(dones)
         return self.get_observations(), rew, dones.long(), {"time_outs": time_outs, "log": log}
 
+    def _place_wrists(self, mask: torch.Tensor) -> None:
+        """Worlds where ``mask`` get a new wrist pose (``ResetCfg.wrist_*_noise`` around the nominal one):
+        the root joint's parent frame, the wrist frame of the sensing and d move together."""
+        rc = self.cfg.reset
+        n, dev = self.num_envs, self.device
+        dp = (torch.rand(n, 3, generator=self._gen, device=dev) * 2 - 1) * rc.wrist_pos_noise
+        axis = torch.randn(n, 3, generator=self._gen, device=dev)
+        axis = axis / axis.norm(dim=-1, keepdim=True).clamp_min(1e-9)
+        ang = (torch.rand(n, 1, generator=self._gen, device=dev) * 2 - 1) * rc.wrist_rot_noise
+        dq = torch.cat([axis * torch.sin(0.5 * ang), torch.cos(0.5 * ang)], -1)
+        w0p, w0q = self._wrist0[:, :3], self._wrist0[:, 3:]
+        wq = quat_mul(dq, w0q)
+        wp_ = w0p + dp
+        # root = wrist' * inv(wrist0) * root0 (the hand moves rigidly with its wrist)
+        r0p, r0q = self._root0[:, :3], self._root0[:, 3:]
+        rel_q = quat_mul(wq, quat_conjugate(w0q))
+        rp = wp_ + quat_rotate(rel_q, r0p - w0p)
+        rq = quat_mul(rel_q, r0q)
+        m = mask[:, None]
+        wrist = torch.where(m, torch.cat([wp_, wq], -1), torch.cat([self.wrist_pos, self.wrist_quat], -1))
+        root = torch.where(m, torch.cat([rp, rq], -1), self._joint_X_p[self._root_joint])
+        self._joint_X_p[self._root_joint] = root
+        self.wrist_pos.copy_(wrist[:, :3])
+        self.wrist_quat.copy_(wrist[:, 3:])
+        self._kin_wrist.copy_(wrist)
+        axis_w = torch.tensor(self.turn_axis_world, dtype=torch.float32, device=dev).expand(n, 3)
+        self.task_axis.copy_(quat_rotate_inv(self.wrist_quat, axis_w))
+        notify = getattr(self.solver, "notify_model_changed", None)
+        if notify is not None:  # MuJoCo poses the fixed (mocap) hand roots from the joint frames
+            notify(newton.ModelFlags.JOINT_PROPERTIES)
+
     def _reset_worlds(self, mask: torch.Tensor) -> None:
         """Masked reset (no host sync): worlds where ``mask`` get a randomized hand pose and object state."""
         n, d = self.num_envs, self.num_actions
         m = mask[:, None]
+        if self.cfg.reset.wrist_pos_noise > 0 or self.cfg.reset.wrist_rot_noise > 0:
+            self._place_wrists(mask)
         u = torch.rand(n, d, generator=self._gen, device=self.device) * 2.0 - 1.0
         q_new = torch.clamp(self._q0 + self.cfg.reset.joint_noise * u, self._lo, self._hi)
         hq = self._q[:, self._hc : self._hc + d]

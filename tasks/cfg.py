@@ -152,6 +152,14 @@ class ResetCfg:
     """Per-episode randomization of the initial state."""
 
     joint_noise: float = 0.15  # U(-a, a) [rad] added to the hand's default pose (clipped to limits)
+    # the wrist's pose per episode: U(-a, a) [m] on each world axis, and a turn about a random axis by
+    # U(-b, b) [rad] about the wrist origin (VTDexManip: +-1 cm root); 0 = the nominal pre-grasp, where the
+    # mean fingertip sits on the object's axis at action 0
+    wrist_pos_noise: float = 0.0
+    wrist_rot_noise: float = 0.0
+    # hinged objects (cap, faucet): the joint's damping and dry friction per episode, each times a factor
+    # log-uniform in [1/s, s] (1 = the manifest's values); the manifest spreads them over objects only
+    object_dynamics_scale: float = 1.0
     object_angle_range: float = math.pi  # U(-a, a) [rad] initial cap / handle / object yaw
     object_xy_noise: float = 0.005  # U(-a, a) [m] initial object position (Rotate Object only)
 
@@ -228,6 +236,10 @@ class TaskCfg:
                 raise ValueError(f"TaskCfg.{name}: must be >= 1, got {getattr(self, name)}")
         if not self.action_noise >= 0.0:
             raise ValueError(f"TaskCfg.action_noise: must be >= 0, got {self.action_noise}")
+        if not self.reset.object_dynamics_scale >= 1.0:
+            raise ValueError(
+                f"ResetCfg.object_dynamics_scale: must be >= 1, got {self.reset.object_dynamics_scale}"
+            )
         if not 0.0 < self.action_ema <= 1.0:
             raise ValueError(f"TaskCfg.action_ema: must be in (0, 1], got {self.action_ema}")
         want = RotateRewardCfg if self.task == "rotate" else CapRewardCfg
@@ -243,7 +255,14 @@ class TaskCfg:
 # noise 0.05, a wider reset of the hand's joints; docs/experiments.md has the calibration runs behind it.
 PROTOCOLS: dict[str, dict] = {
     "default": {},
-    "paper": {"privileged_critic": False, "action_noise": 0.05, "reset.joint_noise": 0.3},
+    "paper": {
+        "privileged_critic": False,
+        "action_noise": 0.05,
+        "reset.joint_noise": 0.3,
+        "reset.wrist_pos_noise": 0.01,
+        "reset.wrist_rot_noise": 0.1,
+        "reset.object_dynamics_scale": 2.0,
+    },
 }
 
 

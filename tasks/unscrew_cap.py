@@ -35,11 +35,36 @@ class RevoluteObjectEnv(DexRotationEnv):
         return build_scene(self.cfg, entries)
 
     def _init_task(self) -> None:
+        import warp as wp
+
         self._angle0 = torch.zeros(self.num_envs, device=self.device)
         limited = [o.entry.joint and o.entry.joint.get("limit_deg") for o in self.scene.objects]
         self._angle_range = 0.0 if any(limited) else self.cfg.reset.object_angle_range
+        dofs_per_world = self.model.joint_dof_count // self.num_envs
+        self._obj_dof = torch.arange(self.num_envs, device=self.device) * dofs_per_world + self._od
+        self._joint_damping = wp.to_torch(self.model.joint_damping)  # [dofs] views of the model
+        self._joint_friction = wp.to_torch(self.model.joint_friction)
+        self._damping0 = self._joint_damping[self._obj_dof].clone()  # the manifest's values per world
+        self._friction0 = self._joint_friction[self._obj_dof].clone()
+
+    def _randomise_dynamics(self, mask: torch.Tensor) -> None:
+        """Worlds where ``mask`` draw the joint's damping and friction (ResetCfg.object_dynamics_scale)."""
+        s = self.cfg.reset.object_dynamics_scale
+        ln = torch.log(torch.tensor(s, device=self.device))
+        for base, view in ((self._damping0, self._joint_damping), (self._friction0, self._joint_friction)):
+            u = torch.rand(self.num_envs, generator=self._gen, device=self.device) * 2 - 1
+            new = base * torch.exp(ln * u)
+            view[self._obj_dof] = torch.where(mask, new, view[self._obj_dof])
+        # publish only the passive DOF forces (one kernel; notify_model_changed would also re-validate the
+        # joint-limit gains on the host at every reset)
+        publish = getattr(self.solver, "_update_joint_dof_friction_damping_properties", None)
+        if publish is None:
+            raise RuntimeError("SolverMuJoCo: no _update_joint_dof_friction_damping_properties (newton 1.8)")
+        publish()
 
     def _reset_object(self, mask: torch.Tensor) -> None:
+        if self.cfg.reset.object_dynamics_scale != 1.0:
+            self._randomise_dynamics(mask)
         u = torch.rand(self.num_envs, generator=self._gen, device=self.device) * 2.0 - 1.0
         a0 = self._angle_range * u
         self._angle0 = torch.where(mask, a0, self._angle0)

@@ -1,8 +1,9 @@
 """Unscrew Cap objects: a bottle fixed to the table and a cap on a revolute z joint.
 
 Bottle = body cylinder + shoulder frustum + neck cylinder (all convex); cap = cylinder, optionally knurled
-with box ribs, or a regular prism. Cap radius 1.5-3.7 cm, height 1.5-2.5 cm, mass 10-30 g, joint
-damping 0.05-0.1 N m s/rad, small dry friction. Positive joint angle = counter-clockwise seen from above.
+with box ribs, or a regular prism. Cap radius 1.5-3.7 cm (seen; unseen 1.2-4.1 cm), height 1.5-2.5 cm,
+mass 10-30 g, joint damping 0.05-0.1 N m s/rad, small dry friction. Positive joint angle =
+counter-clockwise seen from above.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ from .spec import JointSpec, ObjectSpec
 SEED = 5001
 CAP_COLOR = (0.85, 0.15, 0.15)
 BOTTLE_COLOR = (0.35, 0.55, 0.85)
-# (style, ribs or polygon sides) per split. Unseen caps use radii between the seen ones and surface
-# styles absent from training (20 ribs, hexagonal and octagonal prisms).
+# (style, ribs or polygon sides) per split. Unseen caps use surface styles absent from training (20 ribs,
+# hexagonal and octagonal prisms) and radii inside and outside the seen 1.5-3.7 cm (1.2 and 4.1 cm).
 SEEN_STYLES = [("smooth", 0), ("knurled", 12), ("knurled", 16)] * 3 + [("smooth", 0)]
 UNSEEN_STYLES = [("knurled", 20), ("prism", 6), ("prism", 8), ("smooth", 0)]
 
@@ -99,7 +100,7 @@ def generate() -> list[ObjectSpec]:
     """10 seen + 4 unseen bottles, deterministic."""
     rng = np.random.default_rng(SEED)
     seen_r = np.linspace(0.015, 0.037, len(SEEN_STYLES))
-    unseen_r = [0.0175, 0.0255, 0.0305, 0.0355]
+    unseen_r = [0.012, 0.0255, 0.0305, 0.041]
     out = []
     for i, ((style, n), r) in enumerate(zip(SEEN_STYLES, seen_r)):
         out.append(make_cap(f"cap_{i:02d}", "seen", style, n, float(r), rng))

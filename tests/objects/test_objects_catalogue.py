@@ -26,15 +26,19 @@ def test_split_counts_and_disjoint(task):
 
 
 def test_cap_ranges():
-    for e in load_manifest("cap", "seen") + load_manifest("cap", "unseen"):
+    unseen = load_manifest("cap", "unseen")
+    for e in load_manifest("cap", "seen") + unseen:
         r = e.params["cap_radius"]
-        assert 0.015 - 1e-9 <= r <= 0.037 + 1e-9, e.name
+        lo, hi = (0.012, 0.041) if e.name.startswith("cap_u") else (0.015, 0.037)
+        assert lo - 1e-9 <= r <= hi + 1e-9, e.name
         assert 0.015 <= e.params["cap_height"] <= 0.025, e.name
         assert 0.010 <= e.body_mass <= 0.030, e.name
         assert 0.05 <= e.joint["damping"] <= 0.1 and 0 < e.joint["friction"] <= 0.01, e.name
         assert e.joint["limit_deg"] is None and e.axis == (0.0, 0.0, 1.0)
         assert e.ref_point[2] == pytest.approx(e.height - 0.02, abs=1e-6)  # 2 cm below the cap top
         assert e.params["bottle_radius"] > r
+    radii = [e.params["cap_radius"] for e in unseen]
+    assert min(radii) < 0.015 and max(radii) > 0.037  # some unseen caps lie outside the seen range
 
 
 def test_rotate_ranges():

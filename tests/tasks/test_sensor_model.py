@@ -76,3 +76,40 @@ def test_theta_grows_when_the_object_turns_about_d(env_factory, task):
     turn = torch.atan2((torch.cross(x0, x1, dim=-1) * d_world).sum(-1), (x0 * x1).sum(-1))
     assert torch.allclose(turn, torch.full_like(turn, 0.3), atol=1e-4), turn
     assert math.isclose(float(env.task_axis[0].norm()), 1.0, rel_tol=1e-6)
+
+
+def test_wrist_pose_is_randomised_per_episode(env_factory):
+    """With wrist noise each world's hand sits at its own wrist pose; the simulator, the wrist frame of the
+    sensing and d agree: fingertips in the wrist frame do not depend on where the wrist is."""
+    from dexmani_warp.tasks.cfg import ResetCfg
+
+    reset = ResetCfg(joint_noise=0.0, wrist_pos_noise=0.01, wrist_rot_noise=0.1)
+    env = env_factory("cap", "leap", reset=reset)
+    a = torch.zeros(env.num_envs, env.num_actions)
+    env.step(a)
+    root_body = env.scene.hands[0].root_body
+    bodies = env.model.body_count // env.num_envs
+    roots = env._body_q[:, root_body % bodies]
+    torch.testing.assert_close(roots, env._joint_X_p[env._root_joint], atol=2e-4, rtol=0)
+    assert (env.wrist_pos[0] - env.wrist_pos[1]).norm() > 1e-3  # two different wrists
+    assert (env.wrist_pos - env._wrist0[:, :3]).abs().max() <= 0.01 + 1e-6
+    torch.testing.assert_close(env.fingertip_pos[0], env.fingertip_pos[1], atol=2e-3, rtol=0)
+    d_world = quat_rotate(env.wrist_quat, env.task_axis)
+    torch.testing.assert_close(d_world, torch.tensor([[0.0, 0.0, 1.0]]).expand(2, 3), atol=1e-5, rtol=0)
+    env._reset_worlds(torch.tensor([True, False]))  # a new episode in world 0 only moves world 0's wrist
+    w1 = env.wrist_pos[1].clone()
+    env._reset_worlds(torch.tensor([True, False]))
+    assert torch.equal(env.wrist_pos[1], w1)
+
+
+def test_object_dynamics_are_drawn_per_episode(env_factory):
+    from dexmani_warp.tasks.cfg import ResetCfg
+
+    env = env_factory("cap", "leap", reset=ResetCfg(object_dynamics_scale=2.0))
+    damp = env._joint_damping[env._obj_dof]
+    ratio = damp / env._damping0
+    assert (ratio >= 0.5 - 1e-6).all() and (ratio <= 2.0 + 1e-6).all()
+    assert not torch.allclose(ratio, ratio[:1])
+    mj = env.solver.mjw_model.dof_damping.numpy()  # [worlds, nv]: what MuJoCo integrates
+    per_world = sorted(float(v) for v in damp)
+    assert all(any(abs(x - v) < 1e-6 for x in mj[w]) for w, v in enumerate(damp.tolist())), (mj, per_world)
