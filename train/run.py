@@ -431,6 +431,8 @@ def main(argv=None) -> int:
             # most contacts per world of one collision pass (pooled), control steps past the contact buffer
             "contacts_peak": round(s["contacts_peak"], 2),
             "contact_overflow": int(s["contact_overflow"]),
+            # sensed contacts on fingers with no true contact, per such finger-step (ObsCfg's sensor model)
+            "phantom_rate": round(s["tactile_phantom"] / max(s["tactile_free"], 1.0), 5),
             "minutes": prev["minutes"] + (time.time() - t_chunk) / 60,
         }
         curve.append(row)
