@@ -68,7 +68,7 @@ def bench_train(cfg, device: str, steps: int) -> dict:
 def bench_rl(cfg, device: str, envs: int, k: int, reps: int, compile_encoder: bool = False) -> dict:
     prior = FrozenPrior(cfg).to(device).eval()
     if compile_encoder:
-        prior.encoder = torch.compile(prior.encoder)
+        prior.compile_encoder()  # (encode runs encoder.z; CUDA replays it as a graph from the 2nd call)
     g = torch.Generator(device="cpu").manual_seed(0)
     s, h = cfg.image_size, cfg.history
     rgb = torch.randint(0, 256, (envs, h, 3, s, s), generator=g, dtype=torch.uint8).to(device)

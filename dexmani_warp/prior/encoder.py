@@ -4,6 +4,13 @@ Token layout (per sample): ``H*N`` image tokens (frame-major, row-major patches)
 tokens (frame-major, fingers thumb..little). Every token gets a modality and a time embedding; image tokens a
 spatial one, tactile tokens a per-finger one. MAE-style masking keeps a random subset of each modality; the
 fused representation ``z`` is the mean of the visible output tokens (all tokens at inference).
+
+Cost at RL scale (8192 envs x 168 tokens of width 192; docs/policy.md, "Vision: the camera and encoder"): the
+uint8 frames are cast once to the compute dtype and the ``(x / 255 - mean) / std`` normalisation is folded
+into the patch embedding's weights, so no float copy of the frames is made; attention runs through
+``F.scaled_dot_product_attention`` (flash attention on CUDA in bf16). ``time_index`` lets the frames come in
+any storage order (a ring buffer): besides the time embedding the encoder has no notion of order (attention
+is permutation-equivariant and z is a mean over tokens).
 """
 
 from __future__ import annotations
@@ -11,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .config import PriorConfig
@@ -21,12 +29,12 @@ PIXEL_STD = 0.25
 
 
 def normalize_rgb(rgb: torch.Tensor) -> torch.Tensor:
-    """uint8 [..., 3, S, S] -> float32 roughly zero-mean, unit-scale."""
+    """uint8 [..., 3, S, S] -> float32 roughly zero-mean, unit-scale (the MAE reconstruction target)."""
     return (rgb.float() / 255.0 - PIXEL_MEAN) / PIXEL_STD
 
 
 def patchify(img: torch.Tensor, patch: int) -> torch.Tensor:
-    """[B, H, 3, S, S] float -> [B, H*N, 3*P*P] (frame-major, row-major patches, channel-last per patch)."""
+    """[B, H, 3, S, S] (any dtype) -> [B, H*N, 3*P*P] (frame-major, row-major patches, channel-last)."""
     b, h, c, s, _ = img.shape
     g = s // patch
     x = img.reshape(b, h, c, g, patch, g, patch).permute(0, 1, 3, 5, 4, 6, 2)
@@ -54,12 +62,45 @@ def gather_tokens(x: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return torch.gather(x, 1, idx.unsqueeze(-1).expand(-1, -1, x.shape[-1]))
 
 
-def transformer(dim: int, depth: int, heads: int, mlp_ratio: float, dropout: float) -> nn.TransformerEncoder:
-    """Pre-norm ViT-style transformer stack (torch's own layers, SDPA attention)."""
+def layer_forward(layer: nn.TransformerEncoderLayer, x: torch.Tensor) -> torch.Tensor:
+    """A pre-norm GELU encoder layer on x [B, T, d] with the layer's own parameters, its attention through
+    ``F.scaled_dot_product_attention``: the function ``layer(x)`` computes (tests/prior/test_encoder.py)."""
+    att = layer.self_attn
+    b, t, d = x.shape
+    h = att.num_heads
+    qkv = F.linear(layer.norm1(x), att.in_proj_weight, att.in_proj_bias)
+    q, k, v = qkv.view(b, t, 3, h, d // h).permute(2, 0, 3, 1, 4).unbind(0)  # [B, heads, T, d/heads] each
+    p = att.dropout if layer.training else 0.0
+    y = F.scaled_dot_product_attention(q, k, v, dropout_p=p).transpose(1, 2).reshape(b, t, d)
+    x = x + layer.dropout1(att.out_proj(y))
+    return x + layer.dropout2(layer.linear2(layer.dropout(F.gelu(layer.linear1(layer.norm2(x))))))
+
+
+class Transformer(nn.TransformerEncoder):
+    """torch's ``TransformerEncoder`` of pre-norm GELU layers (same parameters, initialisation and state_dict
+    keys, so every saved prior loads unchanged), run as explicit ops around
+    ``F.scaled_dot_product_attention``: one fused attention kernel instead of ``nn.MultiheadAttention``'s
+    path, and plain tensor ops that ``torch.compile`` fuses and a CUDA graph records."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # type: ignore[override]
+        for layer in self.layers:
+            x = layer_forward(layer, x)
+        return x
+
+
+def transformer(dim: int, depth: int, heads: int, mlp_ratio: float, dropout: float) -> Transformer:
+    """Pre-norm ViT-style transformer stack (torch's layers and initialisation, SDPA attention)."""
     layer = nn.TransformerEncoderLayer(
         dim, heads, int(dim * mlp_ratio), dropout, activation="gelu", batch_first=True, norm_first=True
     )
-    return nn.TransformerEncoder(layer, depth, enable_nested_tensor=False)
+    return Transformer(layer, depth, enable_nested_tensor=False)
+
+
+def compute_dtype(device: torch.device) -> torch.dtype:
+    """The dtype matmuls on ``device`` run in here: the autocast dtype inside autocast, else float32."""
+    if torch.is_autocast_enabled(device.type):
+        return torch.get_autocast_dtype(device.type)
+    return torch.float32
 
 
 @dataclass
@@ -92,7 +133,9 @@ class VisualTactileEncoder(nn.Module):
         self.blocks = transformer(d, cfg.depth, cfg.heads, cfg.mlp_ratio, cfg.dropout)
         self.norm = nn.LayerNorm(d)
 
-    def check_inputs(self, rgb: torch.Tensor, tactile: torch.Tensor) -> None:
+    def check_inputs(
+        self, rgb: torch.Tensor, tactile: torch.Tensor, time_index: torch.Tensor | None = None
+    ) -> None:
         c = self.cfg
         want = (c.history, 3, c.image_size, c.image_size)
         if rgb.dim() != 5 or tuple(rgb.shape[1:]) != want:
@@ -104,16 +147,45 @@ class VisualTactileEncoder(nn.Module):
                 f"tactile: expected shape [{rgb.shape[0]},{c.history},{NUM_FINGERS}], "
                 f"got {list(tactile.shape)}"
             )
+        if time_index is not None and (
+            tuple(time_index.shape) != (c.history,) or time_index.dtype not in (torch.int32, torch.int64)
+        ):
+            raise ValueError(
+                f"time_index: expected an integer tensor of shape [{c.history}], "
+                f"got {time_index.dtype} {list(time_index.shape)}"
+            )
 
-    def tokens(self, rgb: torch.Tensor, tactile: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Embedded tokens: image [B, H*N, d], tactile [B, H*5, d]."""
+    def patch_weights(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """The patch embedding with the pixel normalisation folded in: W' [d, P*P*3] (patchify order) and
+        b' [d], so that ``W' x + b' = conv(W, (x / 255 - PIXEL_MEAN) / PIXEL_STD) + b`` for 0..255 pixels."""
+        w = self.patch_embed.weight  # [d, 3, P, P]
+        bias = self.patch_embed.bias - (PIXEL_MEAN / PIXEL_STD) * w.sum((1, 2, 3))
+        return w.permute(0, 2, 3, 1).flatten(1) / (255.0 * PIXEL_STD), bias
+
+    def tokens(
+        self, rgb: torch.Tensor, tactile: torch.Tensor, time_index: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Embedded tokens: image [B, H*N, d], tactile [B, H*5, d].
+
+        ``time_index`` [H] int: the time-embedding row of each stored frame (default: frame h is row h,
+        oldest first); a ring buffer passes ``(slot - oldest) mod H``.
+        """
         b, h = rgb.shape[:2]
-        x = self.patch_embed(normalize_rgb(rgb).flatten(0, 1))  # [B*H, d, g, g]
-        x = x.flatten(2).transpose(1, 2).reshape(b, h, -1, self.cfg.dim)
-        x = x + self.spatial_embed + self.time_embed[:, None] + self.modality_embed[0]
+        w, bias = self.patch_weights()
+        # uint8 -> compute dtype once (0..255 is exact in bf16); the normalisation lives in w and bias
+        x = F.linear(patchify(rgb, self.cfg.patch).to(compute_dtype(rgb.device)), w, bias)  # [B, H*N, d]
+        te = self.time_embed if time_index is None else self.time_embed[time_index]  # [H, d]
+        x = x.view(b, h, -1, self.cfg.dim) + self.spatial_embed + te[:, None] + self.modality_embed[0]
         c = tactile.float()[..., None] * self.tactile_weight + self.finger_embed  # [B, H, 5, d]
-        c = c + self.time_embed[:, None] + self.modality_embed[1]
+        c = c + te[:, None] + self.modality_embed[1]
         return x.flatten(1, 2), c.flatten(1, 2)
+
+    def z(
+        self, rgb: torch.Tensor, tactile: torch.Tensor, time_index: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """Unmasked inference, no input checks: rgb [B, H, 3, S, S] uint8, tactile [B, H, 5] -> z [B, d]."""
+        tok_v, tok_c = self.tokens(rgb, tactile, time_index)
+        return self.norm(self.blocks(torch.cat([tok_v, tok_c], dim=1))).mean(dim=1)
 
     def forward(
         self,
@@ -122,10 +194,11 @@ class VisualTactileEncoder(nn.Module):
         *,
         mask: bool = False,
         generator: torch.Generator | None = None,
+        time_index: torch.Tensor | None = None,
     ) -> EncoderOutput:
         """rgb [B, H, 3, S, S] uint8, tactile [B, H, 5] {0,1}; ``mask`` applies the config's MAE ratios."""
-        self.check_inputs(rgb, tactile)
-        tok_v, tok_c = self.tokens(rgb, tactile)
+        self.check_inputs(rgb, tactile, time_index)
+        tok_v, tok_c = self.tokens(rgb, tactile, time_index)
         out = EncoderOutput(z=tok_v, h_v=tok_v, h_c=tok_c)
         if mask:
             b = rgb.shape[0]

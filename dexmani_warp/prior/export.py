@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from collections import OrderedDict
 from pathlib import Path
 
 import torch
@@ -26,6 +27,7 @@ FORMAT = "dexmani_warp.prior.frozen"
 VERSION = 1
 KEPT = ("encoder.", "context.", "energy_head.", "magnitude.")
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
+MAX_GRAPHS = 4  # captured encoder graphs kept per prior (input buffer sets: training env, evaluation envs)
 
 
 def default_prior_path(variant: str = "dexmani") -> Path:
@@ -50,6 +52,7 @@ class FrozenPrior(nn.Module):
         self.context = ContextEncoder(cfg.dim, cfg.descriptor_dim, hid) if cfg.has_context else None
         self.energy_head = EnergyHead(hid, cfg.descriptor_dim, cfg.energy_hidden) if cfg.has_energy else None
         self.magnitude = ScalarHead(hid) if cfg.has_context and cfg.weights.magnitude > 0 else None
+        self._capture = True  # CUDA: replay encode as a graph on inputs it has seen (capture_encoder)
 
     @property
     def z_dim(self) -> int:
@@ -64,33 +67,104 @@ class FrozenPrior(nn.Module):
         return self.energy_head is not None
 
     def _autocast(self, device: torch.device):
+        # no autocast weight cache: a CUDA graph must not record casts into a cache that is freed after it
         on = self.config.amp and device.type == "cuda"
-        return torch.autocast("cuda", dtype=torch.bfloat16, enabled=on)
+        return torch.autocast("cuda", dtype=torch.bfloat16, enabled=on, cache_enabled=False)
 
     def compile_encoder(self, **compile_kw) -> FrozenPrior:
-        """Run ``encode`` through ``torch.compile(encoder, **compile_kw)`` (fused kernels; the first call per
-        input shape compiles). If compiling fails at that call, ``encode`` warns and stays eager."""
-        object.__setattr__(self, "_compiled", torch.compile(self.encoder, **compile_kw))  # not a submodule
+        """Run ``encode`` through ``torch.compile(encoder.z, **compile_kw)`` (fused kernels; the first call
+        per input shape compiles). If compiling fails at that call, ``encode`` warns and stays eager."""
+        object.__setattr__(self, "_compiled", torch.compile(self.encoder.z, **compile_kw))  # not a submodule
+        self._graphs.clear()
         return self
 
-    @torch.no_grad()
-    def encode(self, rgb: torch.Tensor, tactile: torch.Tensor) -> torch.Tensor:
-        """rgb [B,H,3,S,S] uint8, tactile [B,H,5] (bool or {0,1}) -> z [B, z_dim] float32."""
+    def capture_encoder(self, enabled: bool = True) -> FrozenPrior:
+        """On CUDA, replay ``encode`` as a captured CUDA graph for inputs it has already seen (default on).
+
+        The second call with the same input tensors (same storage, shape, strides: the frame-history ring
+        buffers of ``rl/frame_history.py``) warms up and records one graph of the whole (compiled or eager)
+        encoder; later calls on them replay it. A graph reads its inputs' memory when replayed, so the result
+        is the encoder of the inputs' current contents. Off, or on CPU: plain calls.
+        """
+        self._capture = bool(enabled)
+        self._graphs.clear()
+        return self
+
+    @property
+    def _graphs(self) -> OrderedDict:
+        g = self.__dict__.get("_graph_cache")
+        if g is None:
+            g = self.__dict__["_graph_cache"] = OrderedDict()
+        return g
+
+    def _apply(self, fn, *args, **kwargs):  # .to() / .cuda() / .half() move the weights a graph reads
+        self._graphs.clear()
+        return super()._apply(fn, *args, **kwargs)
+
+    def _z(self, rgb: torch.Tensor, tactile: torch.Tensor, time_index: torch.Tensor | None) -> torch.Tensor:
+        """z [B, z_dim] float32: compiled if asked (falling back to eager, loudly, if that fails)."""
         compiled = getattr(self, "_compiled", None)
         with self._autocast(rgb.device):
             if compiled is not None:
-                self.encoder.check_inputs(rgb, tactile)  # a clear error before any compile error
                 try:
-                    return compiled(rgb, tactile.float()).z.float()
+                    return compiled(rgb, tactile.float(), time_index).float()
                 except Exception as err:  # noqa: BLE001 - any compiler failure: fall back, loudly
                     object.__setattr__(self, "_compiled", None)
                     warnings.warn(
                         f"torch.compile of the frozen encoder failed ({type(err).__name__}: {err}); "
                         "encoding eagerly",
                         RuntimeWarning,
-                        stacklevel=2,
+                        stacklevel=3,
                     )
-            return self.encoder(rgb, tactile.float()).z.float()
+            return self.encoder.z(rgb, tactile.float(), time_index).float()
+
+    def _graph_replay(self, rgb, tactile, time_index) -> torch.Tensor | None:
+        """The captured graph's z for these inputs (recorded at their second call), or None: call plainly."""
+        if not (self._capture and rgb.is_cuda) or torch.is_grad_enabled():
+            return None
+        key = tuple(
+            (t.data_ptr(), tuple(t.shape), t.stride(), t.dtype) if t is not None else None
+            for t in (rgb, tactile, time_index)
+        )
+        graphs = self._graphs
+        entry = graphs.get(key)
+        if entry is None:
+            seen = self.__dict__.setdefault("_graph_seen", set())
+            if key not in seen:  # first sighting: plain call (inputs that never come back cost no capture)
+                if len(seen) > 16:
+                    seen.clear()
+                seen.add(key)
+                return None
+            try:
+                entry = graphs[key] = _capture(lambda: self._z(rgb, tactile, time_index), rgb.device)
+            except Exception as err:  # noqa: BLE001 - no graph on this machine: stay with plain calls, loudly
+                self._capture = False
+                graphs.clear()
+                warnings.warn(
+                    f"CUDA graph capture of the frozen encoder failed ({type(err).__name__}: {err}); "
+                    "encoding without a graph",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
+                return None
+            while len(graphs) > MAX_GRAPHS:  # each graph keeps its own memory pool (activations)
+                graphs.popitem(last=False)
+        graph, out = entry
+        graph.replay()
+        return out.clone()  # the graph's output buffer is overwritten by its next replay
+
+    @torch.no_grad()
+    def encode(
+        self, rgb: torch.Tensor, tactile: torch.Tensor, time_index: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """rgb [B,H,3,S,S] uint8, tactile [B,H,5] (bool or {0,1}) -> z [B, z_dim] float32.
+
+        ``time_index`` [H] int (device): the time step (0 = oldest) of each stored frame, for frames kept in
+        a ring buffer (``rl/frame_history.py``); None: stored oldest first.
+        """
+        self.encoder.check_inputs(rgb, tactile, time_index)  # a clear error before any compile error
+        z = self._graph_replay(rgb, tactile, time_index)
+        return z if z is not None else self._z(rgb, tactile, time_index)
 
     def _check_context(self, z: torch.Tensor, m: torch.Tensor, d: torch.Tensor) -> None:
         b = z.shape[0]
@@ -117,6 +191,26 @@ class FrozenPrior(nn.Module):
             raise RuntimeError(f"prior variant {self.config.variant!r} has no magnitude head")
         self._check_context(z, m, d)
         return self.magnitude(self.context(z, m, d))
+
+
+def _capture(fn, device: torch.device) -> tuple[torch.cuda.CUDAGraph, torch.Tensor]:
+    """Record ``fn()`` (no host sync, static inputs) as a CUDA graph -> (graph, its output buffer).
+
+    Warm-up calls on a side stream first (cuBLAS / cuDNN handles, compilation and autotuning happen
+    outside the capture), as torch's CUDA-graph recipe prescribes; the graph is replayed once so that the
+    output holds the current inputs' result.
+    """
+    side = torch.cuda.Stream(device)
+    side.wait_stream(torch.cuda.current_stream(device))
+    with torch.cuda.stream(side):
+        for _ in range(2):
+            fn()
+    torch.cuda.current_stream(device).wait_stream(side)
+    graph = torch.cuda.CUDAGraph()
+    with torch.cuda.graph(graph):
+        out = fn()
+    graph.replay()
+    return graph, out
 
 
 def export_frozen(model: nn.Module, path: str | os.PathLike, meta: dict | None = None) -> Path:
