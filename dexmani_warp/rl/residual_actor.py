@@ -90,6 +90,7 @@ class ResidualActor(nn.Module):
         self.log_stdr = nn.Parameter(torch.full((A,), float(res_init_std)).log())
         self._cache: tuple[torch.Tensor, torch.Tensor] | None = None
         self._dist: Normal | None = None
+        self._sampled: torch.Tensor | None = None  # the last rollout sample, whose residual _dist holds
 
     # ---- pieces --------------------------------------------------------------------------------------------
     def _raw(self, obs: TensorDict) -> torch.Tensor:
@@ -115,19 +116,26 @@ class ResidualActor(nn.Module):
             b = self.bias(obs, mu0)
             return torch.cat([mu0, self.res(torch.cat([x, mu0.detach(), b], -1)), b], -1)
         a0 = mu0 + self.log_std0.exp() * torch.randn_like(mu0)
-        self._cache = (x, mu0)
+        self._cache, self._sampled = (x, mu0), None
         if torch.is_grad_enabled():  # PPO.update: the sample is discarded, log-prob uses stored actions
             return torch.cat([a0, torch.zeros_like(a0), torch.zeros_like(a0)], -1).detach()
         b = self.bias(obs, a0)
         mur = self.res(torch.cat([x, a0, b], -1))
         self._set_dist(mu0, mur)
         da = mur + self.log_stdr.exp() * torch.randn_like(mur)
-        return torch.cat([a0, da, b], -1).detach()
+        self._sampled = torch.cat([a0, da, b], -1).detach()
+        return self._sampled
 
     def get_output_log_prob(self, outputs: torch.Tensor) -> torch.Tensor:
-        """Log-prob of stored latent actions [a0, Δa, b]; the residual is re-conditioned on stored a0, b."""
+        """Log-prob of stored latent actions [a0, Δa, b]; the residual is re-conditioned on stored a0, b.
+
+        Right after a rollout sample (rsl_rl's ``act``), ``outputs`` is that sample (same storage) and the
+        distribution already conditions the residual on its a0 and b: no second residual pass."""
         x, mu0 = self._cache
         A = self.A
+        s, self._sampled = self._sampled, None
+        if s is not None and outputs.data_ptr() == s.data_ptr() and outputs.shape == s.shape:
+            return self._dist.log_prob(outputs[..., : 2 * A]).sum(-1)
         a0, b = outputs[..., :A], outputs[..., 2 * A :]
         self._set_dist(mu0, self.res(torch.cat([x, a0, b], -1)))
         return self._dist.log_prob(outputs[..., : 2 * A]).sum(-1)

@@ -14,6 +14,7 @@ Actions: with ``residual=True`` rsl_rl's action is ``u = [a0, Δa, b]`` (3A); th
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -69,8 +70,13 @@ class MethodEnv(VecEnv):
         if cfg.manip == "human" and retarget is None:
             raise ValueError("WrapperConfig.manip='human' needs a retarget function")
         self.history = int(prior.config.history) if cfg.use_encoder else 0
-        self._rgb_hist: torch.Tensor | None = None
-        self._tac_hist: torch.Tensor | None = None
+        self._hist = None  # FrameHistory: the encoder's input frames as ring buffers
+        if cfg.use_encoder:
+            from .frame_history import FrameHistory
+
+            self._hist = FrameHistory(self.num_envs, self.history, prior.config.image_size, self.device)
+            # an encoder that takes time_index reads the rings in place; others get the frames oldest first
+            self._ring_encoder = "time_index" in inspect.signature(prior.encode).parameters
         self._z: torch.Tensor | None = None  # last encoder output [N,Z]
         self._frames = 0  # control steps observed (host counter: no sync)
         self._obs = self._observe(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
@@ -93,21 +99,15 @@ class MethodEnv(VecEnv):
     def _update_history(self, reset: torch.Tensor) -> torch.Tensor:
         """Push the current frame; envs in ``reset`` [N] bool restart with H copies of it. -> z [N,Z]."""
         self.camera.reset(reset)
-        rgb = self.camera.render()  # [N,3,S,S] uint8
-        tac = self.env.tactile.to(torch.float32)  # [N,5]
-        H = self.history
-        if self._rgb_hist is None:
-            self._rgb_hist = rgb[:, None].repeat(1, H, 1, 1, 1)
-            self._tac_hist = tac[:, None].repeat(1, H, 1)
-        else:
-            rh = torch.cat([self._rgb_hist[:, 1:], rgb[:, None]], 1)
-            th = torch.cat([self._tac_hist[:, 1:], tac[:, None]], 1)
-            self._rgb_hist = torch.where(reset[:, None, None, None, None], rgb[:, None].expand_as(rh), rh)
-            self._tac_hist = torch.where(reset[:, None, None], tac[:, None].expand_as(th), th)
+        hist = self._hist
+        hist.push(self.camera.render(), self.env.tactile, reset)  # in place: no copy of the history
         # z is refreshed every encode_every steps for all envs at once (an env that just reset keeps the
         # previous z for at most encode_every - 1 steps); encode_every = 1 is the paper's per-step encoder
         if self._z is None or self._frames % self.cfg.encode_every == 0:
-            self._z = self.prior.encode(self._rgb_hist, self._tac_hist)
+            if self._ring_encoder:
+                self._z = self.prior.encode(hist.rgb, hist.tactile, time_index=hist.time_index)
+            else:
+                self._z = self.prior.encode(*hist.ordered())
         self._frames += 1
         return self._z
 

@@ -94,3 +94,19 @@ def test_each_ablation_changes_only_the_bias(allegro_model, mode):
     assert not torch.equal(u1[:, 2 * A :], u2[:, 2 * A :])  # only the bias differs
     if mode == "zero":
         assert u2[:, 2 * A :].abs().max() == 0
+
+
+def test_rollout_log_prob_reuses_the_sampled_residual(allegro_model):
+    """rsl_rl's act(): the sample's log-prob needs no second residual pass, and equals the recomputed one."""
+    wenv, runner = _runner(allegro_model)
+    actor, obs = runner.alg.actor, wenv.get_observations()
+    calls = []
+    res_forward = actor.res.forward
+    actor.res.forward = lambda x: calls.append(x.shape) or res_forward(x)
+    with torch.inference_mode():
+        u = actor(obs, stochastic_output=True).detach()  # what PPO.act stores
+        lp = actor.get_output_log_prob(u)
+        assert len(calls) == 1
+        lp_again = actor.get_output_log_prob(u.clone())  # another tensor: re-conditioned on its a0, b
+        assert len(calls) == 2
+    torch.testing.assert_close(lp, lp_again, rtol=0, atol=1e-6)
