@@ -71,26 +71,36 @@ def test_dt_accuracy_compares_variants_with_the_reference(capsys):
     assert rows[-1].split("|")[2].strip() == "0.0000"  # the reference against itself
 
 
-def test_guidance_bench_vision_and_iteration_parts(capsys):
-    """The parts GPU session scripts rely on: render split, both shadings, encoder, PPO vs DexMani rows."""
+def test_guidance_bench_vision_and_iteration_parts(capsys, tmp_path):
+    """The figures of docs/policy.md "Vision": render per backend, history push vs shift, encoder rows,
+    PPO / DexMani (z every 2 and every step) / VT with their rollout split, the summary and the JSON."""
+    import torch
+
+    out_json = tmp_path / "vision.json"
     _load("guidance").main(
         ["--device", "cpu", "--envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
         + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
-        + ["--nan-check"]
+        + ["--sensor", "--render-orders", "view", "--nan-check", "--json", str(out_json)]
     )
     out = capsys.readouterr().out
-    for part in ("whole guidance step", "of which raytrace", "shading + DR (Warp kernel)", "as torch ops"):
+    parts = ("whole guidance step", "render, raycast", "G-buffer trace", "(Warp kernel)", "as torch ops")
+    parts += ("render, SensorCamera", "render_order=view", "frame history push", "frame history shift")
+    parts += ("encoder as before", "encoder, eager", "TFLOP/s", "collide_every=2")
+    for part in parts:
         assert part in out, part
-    assert "encoder z = F(rgb, tactile)" in out and "collide_every=2" in out
-    assert "render_order=view" in out and "render_order=tiled" in out
-    rows = [line for line in out.splitlines() if line.lstrip().startswith(("PPO ", "DexMani "))]
-    assert len(rows) == 5 and "encoder every 2" in rows[2] and "update" in rows[2]
-    assert "NaN check on" in rows[3] and "NaN check on" in rows[4] and "NaN" not in rows[2]
+    rows = [line for line in out.splitlines() if line.lstrip().startswith(("PPO ", "DexMani ", "VT "))]
+    assert len(rows) == 6  # PPO, DexMani z every 2 and every step, VT; PPO and VT with the NaN check
+    assert "encoder every 2" in rows[1] and "encoder every 1 (the paper)" in rows[2] and "update" in rows[1]
+    assert "NaN check on" in rows[4] and "NaN check on" in rows[5] and "NaN" not in rows[3]
     # the rollout split under each run: z every 2 steps -> half as many encoder calls as renders
-    split = out.split(rows[2])[1]
+    split = out.split(rows[1])[1]
     renders = int(split.split("render")[1].split("(")[1].split()[0])
     encodes = int(split.split("encoder")[1].split("(")[1].split()[0])
-    assert renders == 2 * encodes > 0 and "rest (policy, storage, obs)" in split
+    assert renders == 2 * encodes > 0 and "frame history" in split and "rest (policy, storage, obs)" in split
+    assert "dexmani, z every 1" in out.split("summary")[1]
+    data = json.loads(out_json.read_text())
+    assert data["versions"]["torch"] == torch.__version__ and len(data["iterations"]) == 6
+    assert data["vision_ms"]["render"] > 0 and data["iterations"][1]["encoder_ms_per_call"] > 0
 
 
 def test_trace_summary_sums_kernels_into_parts(capsys, tmp_path):
