@@ -207,7 +207,7 @@ def _capture(fn, device: torch.device) -> tuple[torch.cuda.CUDAGraph, torch.Tens
             fn()
     torch.cuda.current_stream(device).wait_stream(side)
     graph = torch.cuda.CUDAGraph()
-    with torch.cuda.graph(graph):
+    with torch.cuda.graph(graph, capture_error_mode="thread_local"):  # other threads' CUDA calls are theirs
         out = fn()
     graph.replay()
     return graph, out
