@@ -1,7 +1,7 @@
 """Guidance cost per control step (Algorithm 1: 9 candidates x N envs: FK, J, G+, log, energy), robot-vision
 cost (camera render, frame history, frozen encoder), and seconds per rsl_rl iteration of PPO, DexMani and VT.
 
-    python bench/guidance.py --vision-envs 8192 --iterations 2 --sensor --json runs/gpu/vision.json  # one GPU
+    python bench/guidance.py --vision-envs 8192 --iterations 2 --steps 10 --sensor --json runs/gpu/vision.json
     python bench/guidance.py --device cpu --envs 4 --steps 1 --vision-envs 2 --iterations 1 --iter-envs 2 \\
         --preset cpu                                                                   # CPU smoke run
 
@@ -444,9 +444,7 @@ def _versions(device) -> dict:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(
-        description=__doc__.split("\n")[0], formatter_class=argparse.RawTextHelpFormatter
-    )
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     cuda = torch.cuda.is_available()
     ap.add_argument("--envs", type=int, default=8192, help="envs for the guidance benchmark (0 = skip)")
     ap.add_argument("--candidates", type=int, default=8, help="K perturbed candidates (+ a0)")
@@ -460,8 +458,9 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--render-orders",
         nargs="*",
-        default=["pixel", "view", "tiled"],
-        help="with --sensor: also time SensorCamera's raytrace in these CameraConfig.render_order values",
+        default=[],
+        help="with --sensor: also time SensorCamera's raytrace in these CameraConfig.render_order values\n"
+        "(view, tiled; each compiles another render kernel)",
     )
     ap.add_argument("--iterations", type=int, default=0, help="timed rsl_rl iterations per run (0 = skip)")
     ap.add_argument(
