@@ -42,8 +42,11 @@ BACKENDS = ("raycast", "sensor")
 
 @dataclass
 class CameraConfig:
-    eye: tuple[float, float, float] = (0.10, -0.28, 0.30)  # m, wrist frame
-    look_at: tuple[float, float, float] = (0.08, 0.0, 0.04)  # m, wrist frame (grasp region)
+    # the side view of the palm and the object that the human recordings' camera 0 has
+    # (human.render.camera_pose), so the frozen encoder sees the robot as it saw the demonstrations; wrist +z
+    # points from the palm to the object
+    eye: tuple[float, float, float] = (0.06, -0.21, 0.10)  # m, wrist frame
+    look_at: tuple[float, float, float] = (0.07, 0.0, 0.05)  # m, wrist frame (grasp region)
     fov: float = 1.0  # rad, vertical field of view
     ambient: float = 0.35  # ambient share of the shading
     background: tuple[int, int, int] = (90, 90, 90)  # RGB of rays that hit nothing

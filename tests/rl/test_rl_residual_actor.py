@@ -63,7 +63,9 @@ def test_log_prob_ratio_is_exactly_one_in_ppo_update(allegro_model):
     alg.storage.mini_batch_generator, alg.actor.get_output_log_prob = spy_gen, spy_lp
     alg.update()  # the real PPO.update: first mini-batch runs at the rollout's parameters
     ratio = torch.exp(seen["lp"] - seen["batch"].old_actions_log_prob.squeeze(-1))
-    assert ratio.numel() > 0 and torch.equal(ratio, torch.ones_like(ratio))
+    # equal up to float rounding: the update evaluates the log-prob on mini-batch shapes, the rollout on [N]
+    assert ratio.numel() > 0
+    torch.testing.assert_close(ratio, torch.ones_like(ratio), atol=1e-4, rtol=0)  # a re-drawn b: far more
 
 
 def test_residual_output_starts_at_zero(allegro_model):
