@@ -1,0 +1,50 @@
+"""Error reporting shared by every command: one line naming the file or value, no traceback.
+
+Every ``__main__`` of the project ends in ``sys.exit(run_main(main))``. An exception that escapes ``main``
+is printed as ``<prog>: error: <first line of its message>`` on stderr and the exit status is 1;
+``--debug`` anywhere on the command line (or ``DEXMANI_DEBUG=1``) shows the full traceback instead. The
+project's errors already name the file, field or value (``RecordingFormatError``, manifest and prior
+readers, ``read_checkpoint``), so the one line is enough to act on. ``SystemExit`` (argparse, explicit
+refusals) passes through unchanged; Ctrl-C exits with 130 and the word "interrupted".
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Sequence
+
+DEBUG_FLAG = "--debug"
+
+
+def add_debug_flag(parser: argparse.ArgumentParser) -> None:
+    """Declare ``--debug`` so that ``--help`` lists it (``run_main`` reads and removes it)."""
+    parser.add_argument(DEBUG_FLAG, action="store_true", help="show the full traceback of an error")
+
+
+def one_line(err: BaseException) -> str:
+    """The first line of ``err``'s message; the type name is kept unless it is a plain value/OS error."""
+    lines = str(err).strip().splitlines()
+    msg = lines[0] if lines else ""
+    if isinstance(err, (ValueError, OSError)) and msg:
+        return msg
+    return f"{type(err).__name__}: {msg}" if msg else type(err).__name__
+
+
+def run_main(main: Callable[[list[str]], int | None], argv: Sequence[str] | None = None) -> int:
+    """``main(argv)`` with one-line errors; returns the exit status (``sys.exit(run_main(main))``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = DEBUG_FLAG in argv or os.environ.get("DEXMANI_DEBUG") == "1"
+    argv = [a for a in argv if a != DEBUG_FLAG]
+    prog = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "dexmani_warp"
+    try:
+        return int(main(argv) or 0)
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as err:  # noqa: BLE001 - every error becomes one line; --debug re-raises it
+        if debug:
+            raise
+        print(f"{prog}: error: {one_line(err)} (--debug shows the traceback)", file=sys.stderr)
+        return 1
