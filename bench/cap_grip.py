@@ -30,6 +30,7 @@ def main(argv=None) -> None:
     import warp as wp
 
     wp.config.quiet = True
+    from dexmani_warp.tasks.base import make_solver
     from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
     from dexmani_warp.objects.grip import cap_twist_angles
@@ -41,7 +42,7 @@ def main(argv=None) -> None:
     print("|---" * (len(names) + 3) + "|")
     for v in a.variants:
         sim = sim_cfg_from_strings([x for x in v.split(",") if x])
-        ang = cap_twist_angles(entries, sim, a.seconds, a.device)
+        ang = cap_twist_angles(entries, sim, make_solver, a.seconds, a.device)
         vals = np.array([ang[n] for n in names])
         cells = " | ".join(f"{x:.3f}" for x in vals)
         print(f"| {v or 'defaults'} | {vals.mean():.3f} | {vals.min():.3f} | {cells} |", flush=True)

@@ -18,12 +18,15 @@ RUN = ROOT / "train" / "run.py"
 sys.path.insert(0, str(ROOT / "tests" / "rl"))  # the RL tests' small prior helpers
 from rl_priors import tiny_frozen_prior  # noqa: E402
 
+from dexmani_warp.rl.build import BuildCfg, wrap_for_method  # noqa: E402
+
 TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-length", "6", "--save-every", "1"]
 
 
 def _load():
     spec = importlib.util.spec_from_file_location("dexmani_train_run", RUN)
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # dataclasses resolve their module by name
     spec.loader.exec_module(mod)
     return mod
 
@@ -163,7 +166,7 @@ def test_method_flag_errors_and_default_fallback(tmp_path, monkeypatch, capsys):
     vt = _tiny_prior(tmp_path / "vt.pt", "vt")
     env = types.SimpleNamespace(device="cpu")
     with pytest.raises(ValueError, match="variant"):
-        run.build_for_method("dexmani", env, None, "x", vt)
+        wrap_for_method(BuildCfg(method="dexmani", prior=vt), env)
 
 
 def _free_port() -> int:

@@ -7,11 +7,18 @@
     python train/run.py --out runs/cap_leap --resume --max-minutes 8        # continue a run (same curve)
     torchrun --nproc_per_node=G train/run.py ...                            # G processes, --num-envs each
 
-Flow: parse args -> resolve method + prior -> build env -> wrap it for the method (``build_for_method``) ->
-learn (chunks; checkpoint + curve after each) -> evaluate seen/unseen through the same wrapper. Outputs in
---out: ``checkpoint.pt`` (latest, atomic, after every --save-every iterations), TensorBoard events,
-``curve.csv``/``curve.json`` (env-steps over all ranks, success rate, mean angle reached per episode),
-``eval.json``. Under torchrun only rank 0 writes files; the checkpoint does not depend on the process count.
+Flow (``main``): parse args -> plan (method, prior, preset, folder) -> preflight (flags, --sim, object
+manifests of every split the run loads, output folder writable, resume checkpoint readable) -> claim the run
+folder -> build env, method wrapper and runner (``dexmani_warp.rl.build``) -> learn in chunks (checkpoint +
+curve after each) -> evaluate seen/unseen through the same wrapper.
+
+Outputs in --out: ``checkpoint.pt`` (latest, atomic, after every --save-every iterations; it records the
+whole configuration, so ``train/export.py`` needs only the file), TensorBoard events,
+``curve.csv``/``curve.json`` (env-steps over all ranks, success rate and mean angle reached over the
+episodes that ended in each chunk, empty where none ended), ``eval.json``. An existing run folder is refused
+unless --resume (continue it; ``--iterations N`` then means N *more* iterations) or --overwrite (replace it);
+a run that stops before its first checkpoint leaves no folder behind. Under torchrun only rank 0 writes
+files; the checkpoint does not depend on the process count.
 """
 
 from __future__ import annotations
@@ -23,13 +30,16 @@ import json
 import os
 import sys
 import time
+from dataclasses import dataclass
 
 import torch
 
 from dexmani_warp.atomic import atomic_write_bytes
+from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.dist_info import DistInfo
+from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, Built, build, make_task_env, wrap_eval_env
+from dexmani_warp.runs import OutputError, check_writable, claim_output
 
-METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")  # = dexmani_warp.rl.methods.METHODS
-GUIDED = ("dexmani", "vta-e")  # residual methods: --guidance applies
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
 DEFAULT_METHOD = "dexmani"
 
@@ -66,7 +76,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--num-envs", type=int, default=None, help="parallel worlds per process (default: the preset's)"
     )
     p.add_argument(
-        "--iterations", type=int, default=None, help="PPO iterations (default: 3 on CPU, 2000 on GPU)"
+        "--iterations",
+        type=int,
+        default=None,
+        help="PPO iterations to run (default: 3 on CPU, 2000 on GPU); with --resume: this many more",
     )
     p.add_argument(
         "--device", default=None, help="cpu | cuda (default: cuda when available; torchrun: per rank)"
@@ -74,7 +87,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--out", default=None, help="run folder (default: runs/<task>_<hand>_<method>[-<guidance>])"
     )
-    p.add_argument("--resume", action="store_true", help="continue from <out>/checkpoint.pt")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue from <out>/checkpoint.pt; --iterations then counts the iterations to add",
+    )
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing run in --out (default: refuse it)"
+    )
     p.add_argument(
         "--max-minutes",
         type=float,
@@ -119,6 +139,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="physics overrides (tasks.cfg.SimCfg fields), e.g. --sim collide_every=2 dt=1/120; "
         "also used by the evaluation envs",
     )
+    add_debug_flag(p)
     return p.parse_args(argv)
 
 
@@ -169,10 +190,15 @@ def resolve_method(args: argparse.Namespace) -> tuple[str, str, str | None]:
 
 
 def check_resumable(ckpt: str, method: str, guidance: str) -> dict:
-    """``infos`` of ``ckpt``; SystemExit if it is missing or was trained with another method / guidance."""
+    """``infos`` of ``ckpt``; SystemExit if it is missing, unreadable or of another method / guidance."""
+    from dexmani_warp.rl.runner import read_checkpoint
+
     if not os.path.exists(ckpt):
         raise SystemExit(f"--resume: {ckpt} does not exist")
-    saved = torch.load(ckpt, map_location="cpu", weights_only=False).get("infos") or {}
+    try:
+        saved = read_checkpoint(ckpt).get("infos") or {}
+    except ValueError as err:
+        raise SystemExit(f"--resume: {err}") from None
     want = (method, guidance if method in GUIDED else "energy")
     got = (saved.get("method", "ppo"), saved.get("guidance", "energy"))  # older checkpoints: ppo
     if got != want:
@@ -207,52 +233,211 @@ def make_runner_class():
     return Runner
 
 
-def build_for_method(
-    method: str,
-    env,
-    preset,
-    run_name: str,
-    prior_path=None,
-    guidance="energy",
-    seed=0,
-    encode_every=1,
-    compile_encoder=False,
-):
-    """The one place that maps ``--method`` to (env the runner steps, rsl_rl runner config).
+@dataclass
+class RunPlan:
+    """Everything ``main`` decided before building anything (rank 0 prints it)."""
 
-    ppo steps the task env itself; every other method steps a ``MethodEnv`` from
-    ``dexmani_warp.rl.methods.build_method`` around it, with the frozen prior of the method's variant.
-    """
-    if method == "ppo":
-        return env, preset.to_runner_cfg(run_name=run_name)
-    from dexmani_warp.prior.export import load_frozen_prior
-    from dexmani_warp.rl.guidance import GuidanceConfig
-    from dexmani_warp.rl.methods import PRIOR_VARIANT, MethodConfig, build_method
+    args: argparse.Namespace
+    dist: DistInfo
+    cfg: BuildCfg  # what the policy depends on; stored in the checkpoint (infos["build"])
+    iterations: int  # iterations to run now (with --resume: this many more)
+    out: str
+    tag: str  # method[-guidance], the run's name part
 
-    variant = PRIOR_VARIANT[method]
-    prior = load_frozen_prior(prior_path, expect_variant=variant, device=env.device)
-    if compile_encoder:
-        prior.compile_encoder()
-    cfg = MethodConfig(
-        ppo=preset,
-        guidance=GuidanceConfig(mode=guidance, seed=seed),
-        run_name=run_name,
-        encode_every=encode_every,
+    @property
+    def ckpt(self) -> str:
+        return os.path.join(self.out, "checkpoint.pt")
+
+    @property
+    def main_rank(self) -> bool:
+        return self.dist.rank == 0
+
+
+def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
+    """Method, prior, device, preset and folder of this run (one SystemExit line on inconsistent flags)."""
+    rank = dist.rank
+    method, guidance, prior_path = resolve_method(args) if rank == 0 else _quiet(resolve_method, args)
+    device = dist.device(args.device)
+    preset = args.preset or ("cpu" if device == "cpu" else "throughput")
+    iterations = args.iterations if args.iterations is not None else (3 if device == "cpu" else 2000)
+    tag = f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
+    cfg = BuildCfg(
+        task=args.task,
+        hand=args.hand,
+        method=method,
+        guidance=guidance if method in GUIDED else "energy",
+        prior=prior_path,
+        preset=preset,
+        num_envs=args.num_envs,
+        device=device,
+        seed=args.seed,
+        encode_every=args.encode_every,
+        compile_encoder=args.compile_encoder
+        if args.compile_encoder is not None
+        else device.startswith("cuda"),
+        objects_root=args.objects_root,
+        sim=list(args.sim),
+        episode_length=args.episode_length,
+        run_name=f"{args.task}_{args.hand}_{tag}",
     )
-    return build_method(method, env, prior, cfg)
+    out = args.out or os.path.join("runs", cfg.run_name)
+    if device == "cpu" and args.preset is None and rank == 0:
+        print(
+            f"[run] no GPU: small CPU configuration (preset 'cpu', {cfg.envs} envs, {iterations} iterations);"
+            " on a GPU machine the throughput preset runs instead"
+        )
+    return RunPlan(args, dist, cfg, iterations, out, tag)
+
+
+def preflight(plan: RunPlan) -> None:
+    """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
+    file or value: --iterations, --sim, the object manifests (and their USD files) of every split the run
+    loads, the output folder (writable), the checkpoint to resume (readable, same method).
+    """
+    args, cfg = plan.args, plan.cfg
+    if args.iterations is not None and args.iterations < 0:
+        raise SystemExit(f"--iterations {args.iterations}: must be >= 0")
+    try:
+        cfg.env_overrides()  # parses --sim
+    except ValueError as err:
+        raise SystemExit(f"[run] {err}") from None
+    from dexmani_warp.objects.loader import load_manifest
+
+    root = args.objects_root or None
+    for split in ("seen",) if args.no_eval else ("seen", "unseen"):  # the splits this run will load
+        try:
+            load_manifest(cfg.task, split, root)
+        except (OSError, ValueError) as err:
+            where = f"--objects-root {root}" if root else "the shipped objects"
+            fix = (
+                f"; write them with: python -m dexmani_warp.objects.build --out {root} --no-docs"
+                if root and isinstance(err, FileNotFoundError)
+                else ""
+            )
+            raise SystemExit(f"[run] {where}: {cfg.task}/{split}: {err}{fix}") from None
+    if not plan.main_rank:
+        return
+    if args.resume:
+        check_resumable(plan.ckpt, cfg.method, cfg.guidance)
+    try:
+        check_writable(plan.out)
+    except OutputError as err:
+        raise SystemExit(f"[run] {err}") from None
+
+
+def resume_state(runner, plan: RunPlan) -> tuple[list[dict], int]:
+    """(curve so far, next iteration) from ``plan.ckpt``, loaded into ``runner``."""
+    infos = runner.load(plan.ckpt, map_location=plan.cfg.device) or {}
+    curve, next_it = infos.get("curve", []), int(infos.get("next_iter", 0))
+    runner.current_learning_iteration = next_it
+    if plan.main_rank:
+        print(
+            f"[run] resumed {plan.ckpt} at iteration {next_it} ({len(curve)} curve points, saved by "
+            f"{infos.get('world_size', 1)} process(es), now {plan.dist.world_size}); "
+            f"--iterations {plan.iterations} more"
+        )
+    return curve, next_it
+
+
+def curve_row(prev: dict | None, iteration: int, steps: int, stats: dict, minutes: float) -> dict:
+    """One curve.csv row for the chunk that ended at ``iteration`` (``stats``: the env's episode totals).
+
+    Success rate and mean angle are over the episodes that ended in the chunk; None (an empty CSV cell, a
+    gap in the plot) when none ended.
+    """
+    prev = prev or {"env_steps": 0, "minutes": 0.0}
+    eps = stats["episodes"]
+    return {
+        "iteration": iteration,
+        "env_steps": prev["env_steps"] + steps,
+        "episodes": int(eps),
+        "success_rate": stats["successes"] / eps if eps else None,
+        "mean_angle": stats["angle"] / eps if eps else None,
+        "exploded": int(stats["exploded"]),
+        "row_overflow": int(stats["row_overflow"]),  # (world, control step) pairs past SimCfg.njmax
+        "rows_peak": int(stats["rows_peak"]),  # most constraint rows of a world at a control step's end
+        # most contacts per world of one collision pass (pooled), control steps past the contact buffer
+        "contacts_peak": round(stats["contacts_peak"], 2),
+        "contact_overflow": int(stats["contact_overflow"]),
+        "minutes": prev["minutes"] + minutes,
+    }
+
+
+def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int) -> None:
+    """TensorBoard curve scalars, curve.json/.csv and checkpoint.pt (rank 0; all atomic)."""
+    row = curve[-1]
+    w = runner.logger.writer
+    if w is not None:
+        stats = ("exploded", "row_overflow", "rows_peak", "contacts_peak", "contact_overflow")
+        for k in ("success_rate", "mean_angle", *stats):
+            if row[k] is not None:  # no point where no episode ended
+                w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
+    write_curve(plan.out, curve)
+    cfg = plan.cfg
+    infos = {"curve": curve, "next_iter": next_it, "args": vars(plan.args), "method": cfg.method}
+    infos.update(guidance=cfg.guidance, world_size=plan.dist.world_size, build=cfg.to_dict())
+    runner.save_now = True
+    runner.save(plan.ckpt, infos)
+    runner.save_now = False
+
+
+def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start: float) -> list[dict]:
+    """Learn ``plan.iterations`` more iterations in chunks, checkpoint + curve after each."""
+    from tqdm import tqdm
+
+    args, dist, runner = plan.args, plan.dist, built.runner
+    preset = plan.cfg.ppo()
+    steps_per_it = dist.world_size * plan.cfg.envs * preset.num_steps_per_env  # env steps of all ranks
+    chunk = args.save_every or preset.save_interval
+    first_chunk = min(chunk, 5) if args.max_minutes is not None else chunk  # a quick first timing estimate
+    t0, start_it, end_it = time.time(), next_it, next_it + plan.iterations
+    bar = tqdm(total=plan.iterations, desc="train", unit="it", disable=not plan.main_rank)
+    first = not args.resume
+    while next_it < end_it:
+        n = min(first_chunk if next_it == start_it else chunk, end_it - next_it)
+        if args.max_minutes is not None:
+            left = args.max_minutes * 60 - (time.time() - t_start)
+            if next_it > start_it:  # time per iteration known after the first chunk
+                n = min(n, int(left / max((time.time() - t0) / (next_it - start_it), 1e-6)))
+            n = 0 if left <= 0 else n
+        n = _from_rank0(n, plan.cfg.device, dist.is_distributed)
+        if n <= 0:
+            if plan.main_rank:
+                print(f"[run] --max-minutes {args.max_minutes} reached at iteration {next_it}")
+            break
+        t_chunk = time.time()
+        runner.learn(n, init_at_random_ep_len=first)
+        first = False
+        next_it += n
+        runner.current_learning_iteration = next_it
+        stats = _all_sum(built.env.pop_episode_stats(), plan.cfg.device, dist.is_distributed)
+        row = curve_row(
+            curve[-1] if curve else None, next_it, n * steps_per_it, stats, (time.time() - t_chunk) / 60
+        )
+        curve.append(row)
+        bar.update(n)
+        bar.set_postfix(sr=_fmt(row["success_rate"]), angle=_fmt(row["mean_angle"]))
+        if plan.main_rank:
+            save_chunk(plan, runner, curve, next_it)
+    bar.close()
+    return curve
+
+
+def _fmt(x: float | None) -> str:
+    return "n/a" if x is None else f"{x:.2f}"
 
 
 @torch.inference_mode()
-def evaluate(policy, train_env, task: str, hand: str, split: str, num_envs: int, device: str, **env_kw):
+def evaluate(policy, built: Built, split: str, num_envs: int, seed: int) -> dict:
     """Success rate and mean angle reached over the first episode of each of ``num_envs`` worlds.
 
-    The split's env is stepped through ``train_env.rewrap`` (same method wrapper: encoder, manip, guidance).
+    The split's env is stepped through the training env's method wrapper (encoder, manip, guidance).
     """
-    from dexmani_warp.tasks import make_env
     from tqdm import tqdm
 
-    env = make_env(task, hand, num_envs, device, split=split, **env_kw)
-    step_env = train_env.rewrap(env) if hasattr(type(train_env), "rewrap") else env
+    env = make_task_env(built.cfg, num_envs, split=split, seed=seed)
+    step_env = wrap_eval_env(built.train_env, env)
+    device = built.cfg.device
     obs = step_env.get_observations()
     done_once = torch.zeros(num_envs, dtype=torch.bool, device=device)
     success = torch.zeros(num_envs, dtype=torch.bool, device=device)
@@ -276,6 +461,44 @@ def evaluate(policy, train_env, task: str, hand: str, split: str, num_envs: int,
         "mean_angle": float(angle.mean()),
         "per_object": per_obj,
     }
+
+
+#: fewer evaluation episodes per split than this and a success rate says little (one episode = 1/N)
+FEW_EPISODES = 50
+
+
+def evaluate_run(plan: RunPlan, built: Built) -> dict:
+    """eval.json: seen / unseen with the mean action and / or sampled actions (``--eval-policy``)."""
+    args = plan.args
+    policy = built.runner.get_inference_policy(device=plan.cfg.device)
+    n_eval = args.eval_envs or (4 if plan.cfg.device == "cpu" else 256)
+    modes = ["mean", "sample"] if args.eval_policy == "both" else [args.eval_policy]
+    results = {}
+    for mode in modes:
+        act = policy if mode == "mean" else (lambda o: policy(o, stochastic_output=True))
+        for s in ("seen", "unseen"):
+            key = s if mode == "mean" else f"{s}_sampled"
+            results[key] = evaluate(act, built, s, n_eval, seed=args.seed + 1000)
+            results[key]["policy"] = mode
+    cfg = plan.cfg
+    results["method"] = {
+        "method": cfg.method,
+        "guidance": cfg.guidance if cfg.method in GUIDED else None,
+        "prior": cfg.prior,
+    }
+    atomic_write(os.path.join(plan.out, "eval.json"), json.dumps(results, indent=1))
+    for key, r in results.items():
+        if key != "method":
+            print(
+                f"[eval] {r['split']} ({r['policy']} action): success rate {r['success_rate']:.3f} "
+                f"mean angle {r['mean_angle']:.2f} rad over {r['episodes']} episodes"
+            )
+    if n_eval < FEW_EPISODES:
+        print(
+            f"[eval] NOTE: {n_eval} episodes per split: one episode moves a success rate by 1/{n_eval}, too "
+            f"few to compare methods (a smoke test; --eval-envs {4 * FEW_EPISODES} on a GPU)"
+        )
+    return results
 
 
 def _all_sum(stats: dict[str, float], device: str, distributed: bool) -> dict[str, float]:
@@ -307,154 +530,41 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     t_start = time.time()  # --max-minutes counts from here (env build and kernel compile included)
     torch.set_num_threads(1)
-    from dexmani_warp.tasks import make_env
-    from tqdm import tqdm
-
-    from dexmani_warp.rl.ppo import ppo_preset
-    from dexmani_warp.rl.runner import DistInfo
-
-    dist = DistInfo.from_env()  # torchrun: rank / world size; files from rank 0 only
-    rank, world = dist.rank, dist.world_size
-    method, guidance, prior_path = resolve_method(args) if rank == 0 else _quiet(resolve_method, args)
-    device = dist.device(args.device)
-    cpu_default = device == "cpu" and args.preset is None
-    preset = ppo_preset(args.preset or ("cpu" if device == "cpu" else "throughput"))
-    num_envs = args.num_envs or preset.num_envs
-    iterations = args.iterations if args.iterations is not None else (3 if device == "cpu" else 2000)
-    if cpu_default and rank == 0:
-        print(
-            f"[run] no GPU: small CPU configuration (preset 'cpu', {num_envs} envs, {iterations} iterations);"
-            " on a GPU machine the throughput preset runs instead"
-        )
-    tag = f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
-    out = args.out or os.path.join("runs", f"{args.task}_{args.hand}_{tag}")
-    if rank == 0:
-        os.makedirs(out, exist_ok=True)
-        print(
-            f"[run] task={args.task} hand={args.hand} method={tag} prior={prior_path} device={device} "
-            f"envs={num_envs} per process x {world} process(es) out={out}"
-        )
-
-    ckpt = os.path.join(out, "checkpoint.pt")
-    if args.resume:
-        saved = check_resumable(ckpt, method, guidance)
-    torch.manual_seed(args.seed + rank)
-    env_kw = {"objects_root": args.objects_root}
-    if args.sim:
-        from dexmani_warp.tasks.cfg import sim_cfg_from_strings
-
-        try:
-            env_kw["sim"] = sim_cfg_from_strings(args.sim)
-        except ValueError as err:
-            raise SystemExit(f"[run] {err}") from None
-    if args.episode_length:
-        env_kw["episode_length"] = args.episode_length
-    env = make_env(args.task, args.hand, num_envs, device, seed=args.seed + rank, **env_kw)
-    run_name = f"{args.task}_{args.hand}_{tag}"
-    train_env, cfg = build_for_method(
-        method,
-        env,
-        preset,
-        run_name,
-        prior_path,
-        guidance,
-        args.seed,
-        args.encode_every,
-        args.compile_encoder if args.compile_encoder is not None else str(device).startswith("cuda"),
+    plan = plan_run(args, DistInfo.from_env())  # torchrun: rank / world size; files from rank 0 only
+    preflight(plan)
+    rank, cfg = plan.dist.rank, plan.cfg
+    claim = claim_output(
+        plan.out,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        product="checkpoint.pt",
+        markers=("curve.json", "curve.csv", "eval.json", "events.out.tfevents.*"),
+        active=plan.main_rank,
     )
-    runner = make_runner_class()(train_env, cfg, log_dir=out if rank == 0 else None, device=device)
-    curve, next_it = [], 0
-    if args.resume:
-        infos = runner.load(ckpt, map_location=device) or {}
-        curve, next_it = infos.get("curve", []), int(infos.get("next_iter", 0))
-        runner.current_learning_iteration = next_it
-        if rank == 0:
-            print(
-                f"[run] resumed {ckpt} at iteration {next_it} ({len(curve)} curve points, saved by "
-                f"{saved.get('world_size', 1)} process(es), now {world})"
+    try:
+        with claim:
+            if plan.main_rank:
+                print(
+                    f"[run] task={cfg.task} hand={cfg.hand} method={plan.tag} prior={cfg.prior} "
+                    f"device={cfg.device} envs={cfg.envs} per process x {plan.dist.world_size} process(es) "
+                    f"out={plan.out}"
+                )
+            torch.manual_seed(args.seed + rank)
+            env = make_task_env(cfg, seed=args.seed + rank)
+            built = build(
+                cfg, env=env, log_dir=plan.out if plan.main_rank else None, runner_cls=make_runner_class()
             )
-    steps_per_it = world * num_envs * preset.num_steps_per_env  # env steps of all ranks per iteration
-    chunk = args.save_every or preset.save_interval
-    first_chunk = min(chunk, 5) if args.max_minutes is not None else chunk  # a quick first timing estimate
-    t0, start_it, end_it = time.time(), next_it, next_it + iterations
-    bar = tqdm(total=iterations, desc="train", unit="it", disable=rank != 0)
-    first = not args.resume
-    while next_it < end_it:
-        n = min(first_chunk if next_it == start_it else chunk, end_it - next_it)
-        if args.max_minutes is not None:
-            left = args.max_minutes * 60 - (time.time() - t_start)
-            if next_it > start_it:  # time per iteration known after the first chunk
-                n = min(n, int(left / max((time.time() - t0) / (next_it - start_it), 1e-6)))
-            n = 0 if left <= 0 else n
-        n = _from_rank0(n, device, dist.is_distributed)
-        if n <= 0:
-            if rank == 0:
-                print(f"[run] --max-minutes {args.max_minutes} reached at iteration {next_it}")
-            break
-        t_chunk = time.time()
-        runner.learn(n, init_at_random_ep_len=first)
-        first = False
-        next_it += n
-        runner.current_learning_iteration = next_it
-        s = _all_sum(env.pop_episode_stats(), device, dist.is_distributed)
-        eps = max(s["episodes"], 1.0)
-        prev = curve[-1] if curve else {"env_steps": 0, "minutes": 0.0}
-        row = {
-            "iteration": next_it,
-            "env_steps": prev["env_steps"] + n * steps_per_it,
-            "episodes": int(s["episodes"]),
-            "success_rate": s["successes"] / eps,
-            "mean_angle": s["angle"] / eps,
-            "exploded": int(s["exploded"]),
-            "row_overflow": int(s["row_overflow"]),  # (world, control step) pairs past SimCfg.njmax
-            "rows_peak": int(s["rows_peak"]),  # most constraint rows of a world at a control step's end
-            # most contacts per world of one collision pass (pooled), control steps past the contact buffer
-            "contacts_peak": round(s["contacts_peak"], 2),
-            "contact_overflow": int(s["contact_overflow"]),
-            "minutes": prev["minutes"] + (time.time() - t_chunk) / 60,
-        }
-        curve.append(row)
-        bar.update(n)
-        bar.set_postfix(sr=f"{row['success_rate']:.2f}", angle=f"{row['mean_angle']:.2f}")
-        if rank == 0:
-            w = runner.logger.writer
-            if w is not None:
-                stats = ("exploded", "row_overflow", "rows_peak", "contacts_peak", "contact_overflow")
-                for k in ("success_rate", "mean_angle", *stats):
-                    w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
-            write_curve(out, curve)
-            infos = {"curve": curve, "next_iter": next_it, "args": vars(args), "method": method}
-            infos.update(guidance=guidance if method in GUIDED else "energy", world_size=world)
-            runner.save_now = True
-            runner.save(ckpt, infos)
-            runner.save_now = False
-    bar.close()
-    if dist.is_distributed:
-        torch.distributed.destroy_process_group()  # rank 0 evaluates alone
-    if args.no_eval or rank != 0:
-        return 0
-    policy = runner.get_inference_policy(device=device)
-    n_eval = args.eval_envs or (4 if device == "cpu" else 256)
-    modes = ["mean", "sample"] if args.eval_policy == "both" else [args.eval_policy]
-    results = {}
-    for mode in modes:
-        act = policy if mode == "mean" else (lambda o: policy(o, stochastic_output=True))
-        for s in ("seen", "unseen"):
-            key = s if mode == "mean" else f"{s}_sampled"
-            results[key] = evaluate(
-                act, train_env, args.task, args.hand, s, n_eval, device, seed=args.seed + 1000, **env_kw
-            )
-            results[key]["policy"] = mode
-    used = {"method": method, "guidance": guidance if method in GUIDED else None, "prior": prior_path}
-    results["method"] = used
-    atomic_write(os.path.join(out, "eval.json"), json.dumps(results, indent=1))
-    for key, r in results.items():
-        if key == "method":
-            continue
-        print(
-            f"[eval] {r['split']} ({r['policy']} action): success rate {r['success_rate']:.3f} "
-            f"mean angle {r['mean_angle']:.2f} rad over {r['episodes']} episodes"
-        )
+            curve, next_it = resume_state(built.runner, plan) if args.resume else ([], 0)
+            train(plan, built, curve, next_it, t_start)
+            if plan.dist.is_distributed:
+                torch.distributed.destroy_process_group()  # rank 0 evaluates alone
+            if plan.main_rank and not args.no_eval:
+                evaluate_run(plan, built)
+    except OutputError as err:
+        raise SystemExit(f"[run] {err}") from None
+    if plan.main_rank:
+        kept = os.path.isdir(plan.out)
+        print(f"[run] outputs in {plan.out}" if kept else "[run] no iteration ran: nothing written")
     return 0
 
 
@@ -478,4 +588,4 @@ def write_curve(out: str, curve: list[dict]) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -4,9 +4,14 @@ One world per cap: the bottle and cap as authored, plus a 9 mm sphere on a two-j
 about the cap axis driven to +1 rad (PD 5 N m/rad, 0.5 N m s/rad) and a radial slider that presses the sphere
 7 mm into the cap's side (PD 400 N/m, about 2 N of normal force). Friction (smooth caps) or ribs (knurled,
 prism caps) must carry the sweep into the cap. Used by the object tests and ``bench/cap_grip.py``.
+
+The solver comes from the caller (``make_solver``, e.g. ``dexmani_warp.tasks.base.make_solver``): the probe
+measures the task envs' contact model, but objects sit below the tasks and do not import them.
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import warp as wp
 
@@ -21,12 +26,16 @@ def _world_xform(i: int) -> wp.transform:
     return wp.transform((0.4 + 0.01 * i, -0.2, 0.0), wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), 0.3))
 
 
-def cap_twist_angles(entries: list[ManifestEntry], sim, seconds: float = 1.0, device: str = "cpu") -> dict:
-    """{cap name: cap angle [rad] after ``seconds`` of the sweep} with the solver settings of ``sim`` (a
-    ``tasks.SimCfg``: cone, impratio, dt, iterations ...; a collision pass every substep)."""
-    import newton
+def cap_twist_angles(
+    entries: list[ManifestEntry], sim, make_solver: Callable, seconds: float = 1.0, device: str = "cpu"
+) -> dict:
+    """{cap name: cap angle [rad] after ``seconds`` of the sweep} with the solver settings of ``sim``.
 
-    from dexmani_warp.tasks.base import make_solver
+    ``sim`` is a ``tasks.SimCfg`` (cone, impratio, dt, iterations ...; read: ``contact_gap``, ``dt``);
+    ``make_solver(model, sim)`` builds the Newton solver (``tasks.base.make_solver``). A collision pass runs
+    every substep.
+    """
+    import newton
 
     b = newton.ModelBuilder()
     newton.solvers.SolverMuJoCo.register_custom_attributes(b)

@@ -1,7 +1,8 @@
 """Multi-process (torch DDP) pieces of prior pretraining: process group, data sharding, rank-0 decisions.
 
-Launch: ``torchrun --nproc_per_node=G train/pretrain.py ...``; :class:`DistInfo` (shared with the RL runner)
-reads RANK / LOCAL_RANK / WORLD_SIZE. Backend NCCL on CUDA (device ``cuda:LOCAL_RANK``), gloo on CPU.
+Launch: ``torchrun --nproc_per_node=G train/pretrain.py ...``; :class:`DistInfo` (``dexmani_warp.dist_info``,
+shared with the RL runner) reads RANK / LOCAL_RANK / WORLD_SIZE. Backend NCCL on CUDA (device
+``cuda:LOCAL_RANK``), gloo on CPU.
 
 Global-batch rule: ``PriorConfig.batch_size`` is the *global* batch; each rank trains on ``batch_size / G``
 windows per step. Every rank draws the same epoch permutation (same seeded generator), cuts it into global
@@ -20,7 +21,7 @@ import torch.distributed as dist
 from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 
-from dexmani_warp.rl.runner import DistInfo
+from dexmani_warp.dist_info import DistInfo
 
 __all__ = [
     "DistInfo",

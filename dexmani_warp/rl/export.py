@@ -9,12 +9,14 @@ observation groups concatenated in ``actor.export_groups`` order (one row per en
 xi ~ N(0, I) [N, K, A] from the caller's RNG (so the graph itself is deterministic); output: the executed
 action ``clip(mu0 + lambda_R mu_r)`` [N, A] with the deterministic base action a0 = mu0.
 
-    python -m dexmani_warp.rl.export --help
+A plain MLP actor (ppo, and the encoder baselines vt / vtm / vta, whose z comes from the frozen encoder
+outside the graph) exports as its normalised MLP: obs [N, F] -> clip(mean action) [N, A]
+(:func:`export_mlp_policy`). This module only exports a given actor; ``train/export.py`` is the command that
+rebuilds the actor from a checkpoint.
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
 import os
 
@@ -268,40 +270,40 @@ def export_policy(actor, out_dir: str, *, onnx: bool = True) -> dict[str, str]:
     return paths
 
 
-def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(
-        description="Export a trained DexMani / VTA-E checkpoint (TorchScript + ONNX)."
-    )
-    ap.add_argument("--checkpoint", required=True, help="rsl_rl checkpoint (model_*.pt) of the run")
-    ap.add_argument("--task", default="cap", help="task the policy was trained on (cap | rotate | faucet)")
-    ap.add_argument("--hand", default="leap", help="hand the policy was trained on")
-    ap.add_argument("--method", default="dexmani", choices=["dexmani", "vta-e"])
-    ap.add_argument("--prior", default=None, help="frozen prior .pt (default: the shipped one of the method)")
-    ap.add_argument("--preset", default="paper", help="PPO preset the run used (network sizes, rl/ppo.py)")
-    ap.add_argument("--hidden", type=int, nargs="+", default=None, help="override actor/critic hidden sizes")
-    ap.add_argument("--out", required=True, help="output folder for policy.pt / policy.onnx")
-    ap.add_argument("--no-onnx", action="store_true", help="TorchScript only")
-    args = ap.parse_args(argv)
-    from rsl_rl.runners import OnPolicyRunner
+class _ClippedMLP(nn.Module):
+    """rsl_rl MLPModel's deterministic export (normaliser, MLP, mean), then the env's clip to [-1, 1]."""
 
-    from dexmani_warp.prior.export import default_prior_path, load_frozen_prior
-    from dexmani_warp.tasks import make_env
+    def __init__(self, exported: nn.Module):
+        super().__init__()
+        self.inner = exported
 
-    from .methods import MethodConfig, build_method
-    from .ppo import ppo_preset
-
-    prior = load_frozen_prior(args.prior or default_prior_path(args.method), expect_variant=args.method)
-    hidden = {"actor_hidden": args.hidden, "critic_hidden": args.hidden} if args.hidden else {}
-    cfg = MethodConfig(ppo=ppo_preset(args.preset, **hidden))
-    env = make_env(args.task, args.hand, num_envs=1, device="cpu")
-    wenv, rcfg = build_method(args.method, env, prior, cfg)
-    runner = OnPolicyRunner(wenv, rcfg, log_dir=None, device="cpu")
-    runner.load(args.checkpoint, load_cfg={"actor": True}, strict=True, map_location="cpu")
-    actor = runner.alg.actor
-    paths = export_policy(actor, args.out, onnx=not args.no_onnx)
-    print("input layout:", ", ".join(f"{n}[{k}]" for n, k in zip(actor.export_groups, actor.export_sizes)))
-    print("\n".join(f"{k}: {v}" for k, v in paths.items()))
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.inner(obs).clamp(-1.0, 1.0)
 
 
-if __name__ == "__main__":
-    main()
+def export_mlp_policy(actor, out_dir: str, *, onnx: bool = True) -> dict[str, str]:
+    """Write ``policy.pt`` (TorchScript) and ``policy.onnx`` of an rsl_rl ``MLPModel`` actor.
+
+    Input obs [N, F] (the actor's ``obs_groups`` concatenated), output the executed action clip(mean) [N, A].
+    """
+    mod = _ClippedMLP(copy.deepcopy(actor).cpu().as_jit()).eval()
+    n_in = int(actor.obs_dim)
+    scripted = torch.jit.script(mod)
+    paths = {"torchscript": os.path.join(out_dir, "policy.pt")}
+    _atomic(paths["torchscript"], lambda p: scripted.save(p))
+    if onnx:
+        paths["onnx"] = os.path.join(out_dir, "policy.onnx")
+        _atomic(
+            paths["onnx"],
+            lambda p: torch.onnx.export(
+                mod,
+                (torch.zeros(2, n_in),),
+                p,
+                input_names=["obs"],
+                output_names=["actions"],
+                opset_version=18,
+                dynamo=False,
+                dynamic_axes={"obs": {0: "num_envs"}, "actions": {0: "num_envs"}},
+            ),
+        )
+    return paths

@@ -16,7 +16,6 @@ from __future__ import annotations
 import os
 import pathlib
 import re
-from dataclasses import dataclass
 
 import torch
 import torch.distributed as dist
@@ -24,39 +23,9 @@ from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
 from dexmani_warp.atomic import atomic_path
+from dexmani_warp.dist_info import DistInfo
 
-
-@dataclass(frozen=True)
-class DistInfo:
-    """Process-group facts read from the ``torchrun`` environment (world_size 1 when launched plainly)."""
-
-    rank: int = 0
-    local_rank: int = 0
-    world_size: int = 1
-
-    @property
-    def is_distributed(self) -> bool:
-        return self.world_size > 1
-
-    @property
-    def is_main(self) -> bool:
-        return self.rank == 0
-
-    @staticmethod
-    def from_env() -> DistInfo:
-        return DistInfo(
-            rank=int(os.getenv("RANK", "0")),
-            local_rank=int(os.getenv("LOCAL_RANK", "0")),
-            world_size=int(os.getenv("WORLD_SIZE", "1")),
-        )
-
-    def device(self, requested: str | None = None) -> str:
-        """The device this process trains on: ``cuda:LOCAL_RANK`` when CUDA is there, else CPU."""
-        if requested in (None, "auto"):
-            requested = "cuda" if torch.cuda.is_available() else "cpu"
-        if requested.startswith("cuda") and self.is_distributed:
-            return f"cuda:{self.local_rank}"
-        return requested
+__all__ = ["DexOnPolicyRunner", "DistInfo", "SyncFreeLogger", "latest_checkpoint", "read_checkpoint"]
 
 
 class SyncFreeLogger(Logger):
@@ -152,6 +121,25 @@ class DexOnPolicyRunner(OnPolicyRunner):
         with atomic_path(path, suffix=".tmp") as tmp:
             torch.save(saved, tmp)
         self.logger.save_model(str(path), self.current_learning_iteration)
+
+
+def read_checkpoint(path: str | os.PathLike, map_location: str = "cpu") -> dict:
+    """The dict of an rsl_rl checkpoint; a one-line ValueError naming the file when it is not one.
+
+    Missing file, truncated or corrupted data, or a file of another kind (no ``actor_state_dict``) are told
+    apart in the message.
+    """
+    p = pathlib.Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such checkpoint")
+    try:
+        ckpt = torch.load(p, map_location=map_location, weights_only=False)
+    except Exception as e:  # noqa: BLE001 - pickle / zip / EOF errors of a damaged file all mean the same
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ValueError(f"{p}: not a readable checkpoint (truncated or corrupted: {first})") from e
+    if not isinstance(ckpt, dict) or "actor_state_dict" not in ckpt:
+        raise ValueError(f"{p}: not an rsl_rl checkpoint (no 'actor_state_dict')")
+    return ckpt
 
 
 _CKPT = re.compile(r"model_(\d+)\.pt$")

@@ -260,11 +260,12 @@ def test_pressing_finger_twists_every_cap():
     contacts are too soft (MuJoCo's on-axis invweight fallback) or the axis sense is wrong.
     """
     from dexmani_warp.tasks import SimCfg
+    from dexmani_warp.tasks.base import make_solver
 
     from dexmani_warp.objects.grip import cap_twist_angles
 
     entries = load_manifest("cap", "seen") + load_manifest("cap", "unseen")
-    angles = cap_twist_angles(entries, SimCfg())
+    angles = cap_twist_angles(entries, SimCfg(), make_solver)
     assert np.isfinite(list(angles.values())).all()
     for name, q in angles.items():
         assert q > 0.1, f"{name}: cap turned only {q:.3f} rad"

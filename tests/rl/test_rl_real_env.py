@@ -1,4 +1,6 @@
-"""On the real task env (LEAP + Unscrew Cap, 2 envs): kinematics agree with the env's, DexMani trains."""
+"""On the real task env (LEAP + Unscrew Cap, 2 envs): kinematics agree with the env's, DexMani trains.
+
+The export command on a trained checkpoint is tested in tests/test_export.py."""
 
 import pytest
 import torch
@@ -39,37 +41,3 @@ def test_dexmani_trains_two_iterations_on_the_real_env(env):
     obs = wenv.get_observations()
     assert obs["z"].shape == (2, 24) and torch.isfinite(obs["z"]).all()
     assert obs["guidance"].shape[-1] == 16 + 15 + 15 * 16 + 5 + 3
-
-
-def test_export_cli_on_a_trained_checkpoint(env, tmp_path):
-    """train -> runner.save -> ``python -m dexmani_warp.rl.export`` -> the ONNX / TorchScript files run."""
-    from dexmani_warp.prior.export import export_frozen
-    from dexmani_warp.rl import export
-
-    prior = tiny_frozen_prior("dexmani")
-    prior.cfg = prior.config  # export_frozen reads model.cfg
-    export_frozen(prior, tmp_path / "prior.pt")
-    cfg = MethodConfig(
-        ppo=ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hidden=[32, 32])
-    )
-    wenv, rcfg = build_method("dexmani", env, prior, cfg)
-    runner = OnPolicyRunner(wenv, rcfg, log_dir=None, device="cpu")
-    runner.learn(num_learning_iterations=1)
-    runner.save(str(tmp_path / "model.pt"))
-    out = tmp_path / "exported"
-    argv = [
-        "--checkpoint",
-        str(tmp_path / "model.pt"),
-        "--prior",
-        str(tmp_path / "prior.pt"),
-        "--out",
-        str(out),
-    ]
-    export.main([*argv, "--task", "cap", "--hand", "leap", "--hidden", "32", "32"])
-    jit = torch.jit.load(str(out / "policy.pt"))
-    actor = runner.alg.actor
-    x = torch.cat([wenv.get_observations()[n] for n in actor.export_groups], -1)
-    xi = torch.randn(2, 8, actor.A)
-    with torch.no_grad():
-        torch.testing.assert_close(jit(x, xi), export.deployment_module(actor)(x, xi), atol=1e-5, rtol=0)
-    assert (out / "policy.onnx").is_file()
