@@ -2,6 +2,7 @@
 
 import importlib.util
 import json
+import math
 import os
 
 import pytest
@@ -42,4 +43,27 @@ def test_missing_or_malformed_curve_names_the_file(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("iteration,env_steps\n1,10\n")
     with pytest.raises(SystemExit, match="bad.csv: expected rows with field 'success_rate'"):
+        pc.load_curve(str(bad))
+
+
+def test_single_points_have_markers_and_missing_chunks_are_gaps(tmp_path):
+    """A one-row curve is visible; a chunk without a finished episode (null / empty cell) is NaN, not 0."""
+    pc = _load()
+    one = tmp_path / "one.json"
+    one.write_text(json.dumps([{"env_steps": 16, "success_rate": 0.5, "mean_angle": 1.0}]))
+    gap = tmp_path / "gap.csv"
+    gap.write_text("env_steps,success_rate,mean_angle\n10,0.5,1.0\n20,,\n30,0.7,2.0\n")
+    rows = pc.load_curve(str(gap))
+    assert math.isnan(rows[1]["success_rate"]) and math.isnan(rows[1]["mean_angle"])
+    fig = pc.plot([str(one), str(gap)], str(tmp_path / "p.png"))
+    one_line, gap_line = fig.axes[0].lines
+    assert one_line.get_marker() == "o" and list(one_line.get_ydata()) == [0.5]
+    y = list(gap_line.get_ydata())
+    assert y[0] == 0.5 and math.isnan(y[1]) and y[2] == 0.7
+    bad = tmp_path / "bad.json"
+    bad.write_text('[{"env_steps": 1, "success_rate": "high", "mean_angle": 1}]')
+    with pytest.raises(SystemExit, match="row 1, field 'success_rate': not a number"):
+        pc.load_curve(str(bad))
+    bad.write_text("[{")
+    with pytest.raises(SystemExit, match="bad.json: not a readable curve"):
         pc.load_curve(str(bad))

@@ -1,6 +1,9 @@
 """Plot training curves written by train/run.py: success rate and mean angle reached per episode vs env-steps.
 
 python train/plot_curves.py runs/cap_leap_ppo [runs/other ...] --out curves.png
+
+Every curve point is drawn with a marker (a one-row curve is one visible point); a chunk in which no episode
+ended (an empty cell / null: train/run.py records no rate for it) is a gap in the line, not a zero.
 """
 
 from __future__ import annotations
@@ -8,9 +11,24 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import math
 import os
+import sys
 
 from dexmani_warp.atomic import atomic_path
+from dexmani_warp.cli import add_debug_flag, run_main
+
+FIELDS = ("env_steps", "success_rate", "mean_angle")
+
+
+def _number(path: str, i: int, key: str, v) -> float:
+    """A curve cell as float: empty / null / NaN = missing (NaN); anything else non-numeric is an error."""
+    if v is None or v == "":
+        return math.nan
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise SystemExit(f"{path}: row {i + 1}, field {key!r}: not a number ({v!r})") from None
 
 
 def load_curve(run: str) -> list[dict]:
@@ -23,19 +41,27 @@ def load_curve(run: str) -> list[dict]:
             path = os.path.join(run, "curve.csv")
     if not os.path.exists(path):
         raise SystemExit(f"{path}: not found (train/run.py writes it after each checkpoint)")
-    if path.endswith(".csv"):
-        with open(path, newline="") as f:
-            rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-    else:
-        rows = json.load(open(path))
-    for k in ("env_steps", "success_rate", "mean_angle"):
+    try:
+        if path.endswith(".csv"):
+            with open(path, newline="") as f:
+                rows = list(csv.DictReader(f))
+        else:
+            with open(path) as f:
+                rows = json.load(f)
+    except (OSError, ValueError, UnicodeDecodeError) as e:
+        raise SystemExit(f"{path}: not a readable curve ({str(e).splitlines()[0]})") from None
+    if not isinstance(rows, list) or not all(isinstance(r, dict) for r in rows):
+        raise SystemExit(f"{path}: expected a list of rows")
+    for k in FIELDS:
         if not rows or k not in rows[0]:
             raise SystemExit(f"{path}: expected rows with field {k!r}")
-    return rows
+    return [{k: _number(path, i, k, v) for k, v in row.items()} for i, row in enumerate(rows)]
 
 
-def plot(runs: list[str], out: str, title: str = "") -> None:
-    """Two panels (success rate, mean angle reached [rad]) against env-steps; PNG written atomically."""
+def plot(runs: list[str], out: str, title: str = ""):
+    """Two panels (success rate, mean angle reached [rad]) against env-steps; PNG written atomically.
+
+    Returns the matplotlib figure (its lines hold the plotted data, NaN where no episode ended)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -46,8 +72,9 @@ def plot(runs: list[str], out: str, title: str = "") -> None:
         rows = load_curve(r)
         x = [row["env_steps"] for row in rows]
         label = os.path.splitext(os.path.basename(os.path.normpath(r)))[0]
-        a1.plot(x, [row["success_rate"] for row in rows], label=label)
-        a2.plot(x, [row["mean_angle"] for row in rows], label=label)
+        kw = dict(label=label, marker="o", ms=3)  # NaN (no episode ended) breaks the line: a gap
+        a1.plot(x, [row["success_rate"] for row in rows], **kw)
+        a2.plot(x, [row["mean_angle"] for row in rows], **kw)
     a1.set(xlabel="env-steps", ylabel="success rate", ylim=(-0.02, 1.02), title="success (≥ 2π)")
     a2.set(xlabel="env-steps", ylabel="angle reached per episode [rad]", title="mean angle reached")
     a2.axhline(6.2832, color="gray", ls="--", lw=0.8)
@@ -60,6 +87,7 @@ def plot(runs: list[str], out: str, title: str = "") -> None:
     with atomic_path(out) as tmp:
         fig.savefig(tmp, dpi=120)
     print(f"wrote {out}")
+    return fig
 
 
 def main(argv=None) -> None:
@@ -67,9 +95,10 @@ def main(argv=None) -> None:
     p.add_argument("runs", nargs="+", help="run folders (or curve.json / curve.csv files)")
     p.add_argument("--out", default="curves.png")
     p.add_argument("--title", default="")
+    add_debug_flag(p)
     a = p.parse_args(argv)
     plot(a.runs, a.out, a.title)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -34,8 +34,9 @@ class SyncFreeLogger(Logger):
     Finished episodes are counted and their returns and lengths summed on the device; ``log`` reads the three
     sums once per iteration. "Mean reward" and "Mean episode length" are then the means over every episode
     that ended in the iteration (rsl_rl's own: over the last 100 episodes, a small sample at thousands of
-    envs); an iteration in which none ended keeps the previous values. RND's intrinsic rewards take rsl_rl's
-    path.
+    envs). In an iteration in which none ended they are missing: no TensorBoard point (a gap in the curve)
+    and "no episode ended" in the printout, instead of rsl_rl's repeat of older values. RND's intrinsic
+    rewards take rsl_rl's path.
     """
 
     def process_env_step(self, rewards, dones, extras, intrinsic_rewards=None) -> None:
@@ -63,15 +64,17 @@ class SyncFreeLogger(Logger):
             return
         n, ret, length = self._ended.tolist()  # the one host read per iteration
         self._ended = None  # made anew by the next step (under the rollout's inference mode)
+        self.rewbuffer.clear()  # empty = missing: rsl_rl's log then writes no mean reward / length
+        self.lenbuffer.clear()
         if n > 0:
-            self.rewbuffer.clear()
             self.rewbuffer.append(ret / n)
-            self.lenbuffer.clear()
             self.lenbuffer.append(length / n)
 
     def log(self, *args, **kwargs) -> None:
         self.flush_episode_sums()
         super().log(*args, **kwargs)
+        if self.writer is not None and not self.rewbuffer:
+            print("no episode ended in this iteration: mean reward and episode length are missing")
 
 
 class DexOnPolicyRunner(OnPolicyRunner):
