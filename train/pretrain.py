@@ -10,7 +10,10 @@ Several GPUs (one process each; --batch-size is the global batch, split over the
     torchrun --nproc_per_node=4 train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani
 
 Held-out objects (``--val-objects``, default: the highest ~20% of object ids) are used for evaluation only.
-Writes ``ckpt.pt``, ``frozen.pt`` (what RL loads), ``metrics.json`` and ``tb/`` under ``--out``.
+Writes ``ckpt.pt``, ``frozen.pt`` (what RL loads), ``metrics.json`` and ``tb/`` under ``--out``. An --out
+holding an earlier run is refused unless --resume (continue it) or --overwrite (replace it); one that never
+got a checkpoint is removed again. Every recording is checked as it is read (shapes, dtypes, NaN, ranges):
+a bad one stops the run with its file, field and frame, or with --skip-bad is left out and listed.
 """
 
 from __future__ import annotations
@@ -24,11 +27,16 @@ from pathlib import Path
 import torch
 import torch.distributed as dist
 
+from dexmani_warp.cli import add_debug_flag, run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.distributed import DistInfo, init_distributed, main_first
 from dexmani_warp.prior.export import default_prior_path
 from dexmani_warp.prior.trainer import RunSettings, Trainer
+from dexmani_warp.runs import OutputError, check_writable, claim_output
+
+PRODUCT = ("ckpt.pt", "*/ckpt.pt")  # one variant in --out, or several in --out/<variant>
+MARKERS = ("frozen.pt", "metrics.json", "tb", "*/frozen.pt")
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -50,7 +58,15 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="train on N random dataset-shaped windows instead of --data (smoke tests, benchmarks)",
     )
     p.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, export, TensorBoard)")
-    p.add_argument("--resume", action="store_true", help="continue the run in --out")
+    p.add_argument(
+        "--resume", action="store_true", help="continue the run in --out (a fresh start if it has none)"
+    )
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
+    p.add_argument(
+        "--skip-bad",
+        action="store_true",
+        help="leave out recordings that fail their checks (listed) instead of stopping at the first",
+    )
     p.add_argument("--max-minutes", type=float, default=None, help="stop cleanly after this wall time")
     p.add_argument("--epochs", type=int, default=None)
     p.add_argument("--batch-size", type=int, default=None, help="global batch (split over torchrun ranks)")
@@ -67,6 +83,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         help="copy frozen.pt to dexmani_warp/prior/pretrained/<variant>.pt (the prior RL uses by default)",
     )
     p.add_argument("--no-progress", action="store_true")
+    add_debug_flag(p)
     return p.parse_args(argv)
 
 
@@ -80,14 +97,21 @@ def build_data(args, cfg, say=print):
         )
     if args.data is None:
         raise SystemExit("--data: required (or pass --synthetic N)")
+    skipped = [] if args.skip_bad else None
     try:
         held = parse_ids(args.val_objects) if args.val_objects else None
-        train_ids, val_ids = split_objects(object_ids(args.data), held)
+        train_ids, val_ids = split_objects(object_ids(args.data, skipped), held)
     except (ValueError, FileNotFoundError) as e:
         raise SystemExit(f"--data {args.data}: {e}") from None
     say(f"objects: train {train_ids}, held-out {val_ids or 'none'}")
-    train = window_dataset(args.data, cfg, train_ids)
-    return train, (window_dataset(args.data, cfg, val_ids) if val_ids else None)
+    train = window_dataset(args.data, cfg, train_ids, skip_bad=args.skip_bad)
+    val = window_dataset(args.data, cfg, val_ids, skip_bad=args.skip_bad) if val_ids else None
+    if args.skip_bad:
+        skipped += train.skipped + (val.skipped if val is not None else [])
+        say(f"--skip-bad: {len(skipped)} bad recording(s) left out" + (":" if skipped else ""))
+        for path, why in skipped:
+            say(f"  skipped {path}: {why.removeprefix(str(path) + ': ')}")
+    return train, val
 
 
 def install_default(run_dir: Path, variant: str) -> Path:
@@ -108,13 +132,34 @@ def main(argv=None) -> int:
         raise SystemExit(f"--variant: {bad or args.variant!r} not in {VARIANTS}")
     torch.set_num_threads(args.threads)
     info = DistInfo.from_env()  # torchrun's RANK / LOCAL_RANK / WORLD_SIZE (one process: 0 / 0 / 1)
+    if args.data is not None and not args.synthetic and not args.data.is_dir():
+        raise SystemExit(f"--data {args.data}: no such folder of recordings")
+    # --resume on a folder without a checkpoint starts fresh (a budgeted loop may pass it from the start)
+    args.resume = args.resume and any(next(args.out.glob(p), None) for p in PRODUCT)
+    if info.is_main:
+        try:
+            check_writable(args.out)
+        except OutputError as e:
+            raise SystemExit(f"--out: {e}") from None
     device = info.device(args.device)
     joined = info.is_distributed and not dist.is_initialized()
-    init_distributed(info, device)
+    claim = claim_output(
+        args.out,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        product=PRODUCT,
+        markers=MARKERS,
+        what="pretraining run",
+        active=info.is_main,
+    )
     try:
-        return _pretrain(args, variants, info, device)
+        with claim:  # refused (rank 0) before the process group and any data loading
+            init_distributed(info, device)
+            return _pretrain(args, variants, info, device)
+    except OutputError as e:
+        raise SystemExit(f"--out: {e}") from None
     finally:
-        if joined:
+        if joined and dist.is_initialized():
             dist.destroy_process_group()
 
 
@@ -170,7 +215,8 @@ def _pretrain(args, variants: list[str], info: DistInfo, device: str) -> int:
         )
         say("held-out: " + ", ".join(f"{k} {v:.4g}" for k, v in trainer.metrics.items()))
         if status == "budget":
-            cmd = sys.argv if "--resume" in sys.argv else [*sys.argv, "--resume"]
+            cmd = [a for a in sys.argv if a != "--overwrite"]
+            cmd += [] if "--resume" in cmd else ["--resume"]
             say(f"budget reached; continue with: {launcher} {' '.join(cmd)}")
         if args.install_default and info.is_main:
             print(f"installed {install_default(out, cfg.variant)}")
@@ -178,4 +224,4 @@ def _pretrain(args, variants: list[str], info: DistInfo, device: str) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_main(main))

@@ -4,6 +4,10 @@ All recordings are loaded once into flat tensors (RGB camera 0 as [F,3,S,S] uint
 a batch is a handful of index gathers, done on the target device after one copy, so batch 1024 costs
 well under a millisecond of indexing on a GPU. Windows are anchored at every frame t with a full history
 (t >= H-1) and a full future (t + max(delta, stride*horizon) < T).
+
+Each recording is checked before use (``RecordingFile.check``: shapes, dtypes, NaN / Inf, ranges), and so
+are its cached labels (shapes, finiteness). A bad recording raises RecordingFormatError naming file, field
+and frame; with ``skip_bad=True`` it is left out and listed in ``dataset.skipped``.
 """
 
 from __future__ import annotations
@@ -17,8 +21,26 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from .format import RecordingFile, list_recordings
+from .format import RecordingFile, RecordingFormatError, list_recordings
 from .labels import LabelConfig, load_labels
+
+LABEL_FIELDS = {"contact": 5, "m": 6, "q": 20, "degenerate": None}  # label -> width (None: [T])
+
+
+def check_labels(path, lab: dict, T: int) -> None:
+    """Shapes and finiteness of a recording's labels (from the cache or just computed)."""
+    for k, width in LABEL_FIELDS.items():
+        if k not in lab:
+            raise RecordingFormatError(f"{path}: labels: field {k!r} missing")
+        x = np.asarray(lab[k])
+        want = (T,) if width is None else (T, width)
+        if x.shape != want:
+            raise RecordingFormatError(
+                f"{path}: labels: field {k!r}: expected shape {list(want)}, got {list(x.shape)}"
+            )
+        if x.dtype.kind == "f" and not np.isfinite(x).all():
+            bad = np.flatnonzero(~np.isfinite(x.reshape(T, -1)).all(1))
+            raise RecordingFormatError(f"{path}: labels: field {k!r}: frame {bad[0]}: NaN or Inf")
 
 
 class HumanWindowDataset(torch.utils.data.Dataset):
@@ -33,6 +55,7 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         objects: keep only these object ids or names (None = all).
         stationary: |dm| below this marks the window stationary (also for the action analogue).
         eps: v = dm / (|dm| + eps).
+        skip_bad: leave out recordings that fail their checks (listed in ``skipped``) instead of raising.
     """
 
     def __init__(
@@ -49,6 +72,7 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         stationary: float = 1e-4,
         eps: float = 1e-8,
         progress: bool = False,
+        skip_bad: bool = False,
     ):
         for name, v in (
             ("image_size", image_size),
@@ -64,24 +88,24 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         self.delta, self.horizon, self.stride = int(delta), int(horizon), int(stride)
         self.stationary, self.eps = float(stationary), float(eps)
         self.files: list[Path] = []
+        self.skipped: list[tuple[Path, str]] = []  # (recording, why) left out by skip_bad
         want = None if objects is None else {str(o) for o in objects}
         rgb, tac, m, q, deg, obj, rec, tt, anchors = [], [], [], [], [], [], [], [], []
         offset, missing_rgb = 0, []
         future = max(self.delta, self.stride * self.horizon)
         for path in tqdm(list_recordings(root), desc="recordings", disable=not progress):
-            with RecordingFile(path) as rf:
-                if want is not None and str(rf.object_id) not in want and rf.object_name not in want:
-                    continue
-                T = rf.num_frames
-                if T < self.history + future:
-                    warnings.warn(
-                        f"{path}: {T} frames < history + future ({self.history + future}); skipped",
-                        stacklevel=2,
-                    )
-                    continue
-                rgb.append(self._load_rgb(rf, missing_rgb))
-                obj_id = rf.object_id
-            lab = load_labels(path, label_config)
+            try:
+                item = self._load_one(path, want, future, label_config, missing_rgb)
+            except RecordingFormatError as e:
+                if not skip_bad:
+                    raise
+                self.skipped.append((path, str(e)))
+                continue
+            if item is None:
+                continue
+            frames, lab, obj_id = item
+            T = frames.shape[0]
+            rgb.append(frames)
             tac.append(lab["contact"].astype(np.float32))
             m.append(lab["m"].astype(np.float32))
             q.append(lab["q"].astype(np.float32))
@@ -93,6 +117,10 @@ class HumanWindowDataset(torch.utils.data.Dataset):
             tt.append(np.arange(T))
             anchors.append(offset + np.arange(self.history - 1, T - future))
             offset += T
+        if self.skipped:
+            warnings.warn(
+                f"{len(self.skipped)} bad recordings skipped (e.g. {self.skipped[0][1]})", stacklevel=2
+            )
         if not self.files:
             raise ValueError(f"{root}: no recording matches objects={objects} with enough frames")
         if missing_rgb:
@@ -112,6 +140,24 @@ class HumanWindowDataset(torch.utils.data.Dataset):
         }
         self.anchors = cat(anchors).long()
         self._device_store: dict[str, dict] = {}
+
+    def _load_one(self, path: Path, want, future: int, label_config: LabelConfig, missing_rgb: list):
+        """(rgb [T,3,S,S] uint8, labels, object id) of one checked recording, or None when it is not used."""
+        with RecordingFile(path) as rf:
+            if want is not None and str(rf.object_id) not in want and rf.object_name not in want:
+                return None
+            T = rf.num_frames
+            if T < self.history + future:
+                warnings.warn(
+                    f"{path}: {T} frames < history + future ({self.history + future}); skipped", stacklevel=3
+                )
+                return None
+            rf.check()  # NaN / Inf and ranges of keypoints and poses, before labels are made from them
+            frames = self._load_rgb(rf, missing_rgb)
+            obj_id = rf.object_id
+        lab = load_labels(path, label_config)
+        check_labels(path, lab, T)
+        return frames, lab, obj_id
 
     def _load_rgb(self, rf: RecordingFile, missing: list) -> torch.Tensor:
         S = self.image_size

@@ -3,7 +3,9 @@
 Per recording: total object rotation about d (needs object_pose), tactile contacts per frame, bone-length
 constancy, joint-limit violations, hand-object penetration (needs object_pose + object_shape; fingertip pad
 compression is reported apart, it is the intended contact), and smoothness (LDLJ, SPARC) of fingertip speed in
-the wrist frame. Exits with status 1 when a recording fails a check.
+the wrist frame. A recording that cannot be read as the format says (wrong shapes or dtypes, NaN / Inf,
+positions not in metres, a damaged file) is reported as failed with the file, field and frame, and the
+others are still validated. Exits with status 1 when a recording fails a check.
 """
 
 from __future__ import annotations
@@ -19,9 +21,10 @@ from tqdm import tqdm
 
 from dexmani_warp import metrics
 from dexmani_warp.atomic import atomic_write_json
+from dexmani_warp.cli import add_debug_flag, run_main
 
 from . import kinematics as K
-from .format import RecordingFile, list_recordings
+from .format import RecordingFile, RecordingFormatError, list_recordings
 from .shapes import ObjectSpec, object_sdf
 from .tactile import fingertip_contacts
 
@@ -70,7 +73,7 @@ def penetration(
 
 def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
     """Report dict of one recording; ``report["failures"]`` lists the failed checks (empty = valid)."""
-    with RecordingFile(path) as rf:
+    with RecordingFile(path) as rf:  # every read below is checked (format.CheckedDataset)
         kp = rf.keypoints[()].astype(np.float64)
         wrist = rf.wrist_pose[()].astype(np.float64)
         obj = None if rf.object_pose is None else rf.object_pose[()].astype(np.float64)
@@ -104,25 +107,50 @@ def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
     moving = [f for f in range(5) if sp[f].max() > 1e-6]
     rep["ldlj"] = float(np.mean([metrics.ldlj(np.diff(tips[:, f], axis=0) * fps, fps) for f in moving]))
     rep["sparc"] = float(np.mean([metrics.sparc(sp[f], fps) for f in moving]))
-    fails = []
-    if rep["rotation_rad"] is not None and rep["rotation_rad"] < th.min_rotation:
+    fails = [f"{k} is NaN" for k in _CHECKED if isinstance(rep.get(k), float) and not np.isfinite(rep[k])]
+    # written as "not (value within the limit)", so that a NaN that got this far fails as well
+    if rep["rotation_rad"] is not None and not rep["rotation_rad"] >= th.min_rotation:
         fails.append(f"rotation {rep['rotation_rad']:.2f} rad < {th.min_rotation:.2f}")
-    if rep["contact_fraction_ok"] < th.min_contact_fraction:
+    if not rep["contact_fraction_ok"] >= th.min_contact_fraction:
         fails.append(f"only {rep['contact_fraction_ok']:.1%} of frames have >= {th.min_contacts} contacts")
-    if rep["bone_std_max_m"] > th.bone_std:
+    if not rep["bone_std_max_m"] <= th.bone_std:
         fails.append(f"bone length std {rep['bone_std_max_m'] * 1e3:.3f} mm")
-    if rep["joint_violation_max_rad"] > th.joint_limit:
+    if not rep["joint_violation_max_rad"] <= th.joint_limit:
         fails.append(f"joint limit violated by {np.degrees(rep['joint_violation_max_rad']):.2f} deg")
-    if rep.get("penetration_max_m", 0.0) > th.penetration:
+    if not rep.get("penetration_max_m", 0.0) <= th.penetration:
         fails.append(f"penetration {rep['penetration_max_m'] * 1e3:.2f} mm")
     rep["failures"] = fails
     return rep
 
 
+_CHECKED = (
+    "rotation_rad",
+    "contacts_mean",
+    "contact_fraction_ok",
+    "bone_std_max_m",
+    "joint_violation_max_rad",
+)
+_CHECKED += ("penetration_max_m", "ldlj", "sparc")
+
+
+def unreadable_report(path, err: Exception) -> dict:
+    """The report of a recording that failed its format checks: ``error`` and one failure, no figures."""
+    msg = str(err).removeprefix(f"{path}: ")
+    return {"recording": str(path), "object": "?", "frames": 0, "error": msg, "failures": [msg]}
+
+
+def check_recording(path, th: Thresholds = Thresholds()) -> dict:
+    """``validate_recording``, or the report of a recording that cannot be read (``unreadable_report``)."""
+    try:
+        return validate_recording(path, th)
+    except (RecordingFormatError, OSError) as e:
+        return unreadable_report(path, e)
+
+
 def validate_dataset(root, th: Thresholds = Thresholds(), *, progress: bool = True) -> dict:
     """Validate every recording under ``root``; returns {"recordings": [...], "summary": {...}}."""
     reps = [
-        validate_recording(p, th) for p in tqdm(list_recordings(root), desc="validate", disable=not progress)
+        check_recording(p, th) for p in tqdm(list_recordings(root), desc="validate", disable=not progress)
     ]
 
     def col(k):
@@ -132,7 +160,8 @@ def validate_dataset(root, th: Thresholds = Thresholds(), *, progress: bool = Tr
         "recordings": len(reps),
         "frames": int(col("frames").sum()),
         "failed": sum(bool(r["failures"]) for r in reps),
-        "objects": len({r["object"] for r in reps}),
+        "unreadable": sum("error" in r for r in reps),
+        "objects": len({r["object"] for r in reps if "error" not in r}),
         "thresholds": asdict(th),
     }
     keys = ("rotation_rad", "contacts_mean", "contacts_min", "contact_fraction_ok", "bone_std_max_m")
@@ -153,8 +182,12 @@ def main(argv=None) -> int:
     ap.add_argument("root", nargs="?", default="data/human", help="recordings folder (default: data/human)")
     ap.add_argument("--json", default=None, help="also write the full report here")
     ap.add_argument("--quiet", action="store_true", help="print the summary only, not one line per recording")
+    add_debug_flag(ap)
     a = ap.parse_args(argv)
-    res = validate_dataset(a.root)
+    try:
+        res = validate_dataset(a.root)
+    except FileNotFoundError as e:  # no folder, or no recordings in it
+        raise SystemExit(str(e)) from None
     s = res["summary"]
     print(f"{s['recordings']} recordings, {s['frames']} frames, {s['objects']} objects, {s['failed']} failed")
     for k, v in s.items():
@@ -164,6 +197,9 @@ def main(argv=None) -> int:
         print(f"{'recording':16s} {'object':16s} {'T':>5s} {'turns':>6s} {'c_mean':>6s} {'c_min':>5s} "
               f"{'bone_um':>7s} {'lim_deg':>7s} {'pen_mm':>6s} {'ldlj':>6s} {'sparc':>6s}")  # fmt: skip
         for r in res["recordings"]:
+            if "error" in r:
+                print(f"{Path(r['recording']).stem:16s} unreadable: {r['error']}")
+                continue
             rot = np.nan if r["rotation_rad"] is None else r["rotation_rad"] / (2 * np.pi)
             pen = r.get("penetration_max_m", np.nan) * 1e3
             lim = np.degrees(r["joint_violation_max_rad"])
@@ -181,4 +217,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -11,14 +11,23 @@ from pathlib import Path
 from .config import PriorConfig
 
 
-def object_ids(root: str | Path) -> list[int]:
-    """Sorted distinct ``object_id`` attributes of the recordings under ``root`` (metadata only)."""
-    from dexmani_warp.human.format import RecordingFile, list_recordings
+def object_ids(root: str | Path, skipped: list | None = None) -> list[int]:
+    """Sorted distinct ``object_id`` attributes of the recordings under ``root`` (metadata only).
+
+    A recording that fails its open checks raises RecordingFormatError, unless ``skipped`` is a list: then
+    (path, why) is appended to it and the recording left out.
+    """
+    from dexmani_warp.human.format import RecordingFile, RecordingFormatError, list_recordings
 
     ids = set()
     for path in list_recordings(root):
-        with RecordingFile(path) as rf:
-            ids.add(rf.object_id)
+        try:
+            with RecordingFile(path) as rf:
+                ids.add(rf.object_id)
+        except RecordingFormatError as e:
+            if skipped is None:
+                raise
+            skipped.append((path, str(e)))
     return sorted(ids)
 
 
@@ -44,8 +53,9 @@ def split_objects(ids: list[int], held_out: list[int] | None = None) -> tuple[li
     return train, val
 
 
-def window_dataset(root: str | Path, cfg: PriorConfig, objects: list[int] | None):
-    """``HumanWindowDataset`` with the image size, history and offsets of ``cfg``."""
+def window_dataset(root: str | Path, cfg: PriorConfig, objects: list[int] | None, *, skip_bad: bool = False):
+    """``HumanWindowDataset`` with the image size, history and offsets of ``cfg`` (``skip_bad``: leave out
+    recordings that fail their checks, listed in ``dataset.skipped``)."""
     from dexmani_warp.human.dataset import HumanWindowDataset
 
     return HumanWindowDataset(
@@ -56,4 +66,5 @@ def window_dataset(root: str | Path, cfg: PriorConfig, objects: list[int] | None
         horizon=cfg.horizon,
         stride=cfg.stride,
         objects=objects,
+        skip_bad=skip_bad,
     )

@@ -6,6 +6,7 @@ import json
 
 import h5py
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 from dexmani_warp.human.format import list_recordings, read_recording
@@ -60,3 +61,30 @@ def test_validate_passes_and_catches_defects(tiny_root, tmp_path):
     out = tmp_path / "report.json"
     assert main([str(tiny_root), "--json", str(out)]) == 0
     assert json.loads(out.read_text())["summary"]["recordings"] == 2
+
+
+def test_validate_reports_each_unreadable_recording_and_fails(tiny_root, tmp_path, capsys):
+    """NaN keypoints and a [T,20,3] keypoints dataset: both reported by name, field and frame; exit 1."""
+    import shutil
+
+    good, other = list_recordings(tiny_root)
+    root = tmp_path / "data"
+    root.mkdir()
+    shutil.copy(good, root / "a_good.h5")
+    for name, fn in (("b_nan.h5", lambda kp: np.where(np.arange(len(kp))[:, None, None] == 7, np.nan, kp)),
+                     ("c_20kp.h5", lambda kp: kp[:, :20])):  # fmt: skip
+        shutil.copy(other, root / name)
+        with h5py.File(root / name, "a") as f:
+            kp = fn(f["keypoints"][()])
+            del f["keypoints"]
+            f.create_dataset("keypoints", data=kp)
+    assert main([str(root), "--quiet"]) == 1
+    out = capsys.readouterr().out
+    assert "3 recordings" in out and "2 failed" in out
+    assert f"FAIL {root / 'b_nan.h5'}: field 'keypoints': frame 7: NaN or Inf" in out
+    assert f"FAIL {root / 'c_20kp.h5'}: field 'keypoints': expected shape [T,21,3], got [" in out
+    assert "a_good" not in out  # the good one passed
+    assert validate_recording(root / "a_good.h5")["failures"] == []
+    with pytest.raises(SystemExit, match="no \\*.h5 recordings"):
+        (tmp_path / "empty").mkdir()
+        main([str(tmp_path / "empty")])
