@@ -10,6 +10,7 @@ depend on --workers.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -181,7 +182,31 @@ def generate_dataset(
     return results
 
 
-def main(argv=None) -> None:
+def _config_record(cfg: SynthConfig) -> dict:
+    return json.loads(json.dumps(asdict(cfg)))  # tuples as lists, as read back from synth.json
+
+
+def _missing(cfg: SynthConfig, out: Path) -> list[int]:
+    """Indices of the recordings of ``cfg`` not yet in ``out`` as readable files."""
+    from .format import RecordingFile, RecordingFormatError
+
+    todo = []
+    for i in range(cfg.recordings):
+        try:
+            with RecordingFile(out / f"rec_{i:05d}.h5") as rf:
+                rf.check()
+        except (FileNotFoundError, RecordingFormatError):
+            todo.append(i)
+    return todo
+
+
+def main(argv=None) -> int:
+    from tqdm import tqdm
+
+    from dexmani_warp.atomic import atomic_write_json
+    from dexmani_warp.cli import add_debug_flag
+    from dexmani_warp.runs import OutputError, claim_output
+
     d = SynthConfig()
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="data/human", help="output folder (default: data/human)")
@@ -197,14 +222,57 @@ def main(argv=None) -> None:
     ap.add_argument("--cameras", type=int, default=d.cameras, choices=(1, 2))
     ap.add_argument("--objects", nargs="*", default=[], help="object names (default: all 27)")
     ap.add_argument("--workers", type=int, default=max(1, min(8, os.cpu_count() or 1)))
+    ap.add_argument(
+        "--resume",
+        action="store_true",
+        help="complete an interrupted dataset in --out (same settings): write only the missing recordings",
+    )
+    ap.add_argument("--overwrite", action="store_true", help="replace the dataset in --out")
+    add_debug_flag(ap)
     a = ap.parse_args(argv)
-    cfg = SynthConfig(
-        recordings=a.recordings, seed=a.seed, frames_min=a.frames_min, frames_max=a.frames_max,
-        image_size=a.image_size, cameras=a.cameras, objects=tuple(a.objects),
-    )  # fmt: skip
-    res = generate_dataset(cfg, a.out, workers=a.workers)
-    print(f"wrote {len(res)} recordings, {sum(n for _, n in res)} frames to {a.out}")
+    try:
+        cfg = SynthConfig(
+            recordings=a.recordings, seed=a.seed, frames_min=a.frames_min, frames_max=a.frames_max,
+            image_size=a.image_size, cameras=a.cameras, objects=tuple(a.objects),
+        )  # fmt: skip
+    except (ValueError, KeyError) as e:
+        raise SystemExit(f"synth: {e}") from None
+    out = Path(a.out)
+    record = out / "synth.json"  # the settings of the dataset in --out (checked by --resume)
+    if a.resume and record.is_file() and json.loads(record.read_text()) != _config_record(cfg):
+        raise SystemExit(f"--resume: {out} was generated with other settings ({record}); pass the same ones")
+    try:
+        with claim_output(
+            out, resume=a.resume, overwrite=a.overwrite, product="rec_*.h5", markers=("synth.json",),
+            what="dataset",
+        ):  # fmt: skip
+            atomic_write_json(record, _config_record(cfg), indent=1)
+            todo = _missing(cfg, out) if a.resume else list(range(cfg.recordings))
+            jobs = [(cfg, i, str(out)) for i in todo]
+            res = []
+            with tqdm(total=len(jobs), desc="recordings", unit="rec") as bar:
+                if a.workers <= 1:
+                    for j in jobs:
+                        res.append(_work(j))
+                        bar.update()
+                else:
+                    with ProcessPoolExecutor(a.workers) as ex:
+                        for r in ex.map(_work, jobs, chunksize=1):
+                            res.append(r)
+                            bar.update()
+    except OutputError as e:
+        raise SystemExit(f"--out: {e}") from None
+    kept = cfg.recordings - len(todo)
+    print(
+        f"wrote {len(res)} recordings, {sum(n for _, n in res)} frames to {out}"
+        + (f" ({kept} kept)" if kept else "")
+    )
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    from dexmani_warp.cli import run_main
+
+    sys.exit(run_main(main))
