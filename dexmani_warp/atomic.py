@@ -2,7 +2,9 @@
 
 An interrupted write never leaves a half-written file, and an existing file stays untouched until the new
 one is complete. Every writer in the project (checkpoints, priors, recordings, USD, manifests, JSON reports,
-plots) goes through :func:`atomic_path`.
+plots) goes through :func:`atomic_path`. A write that fails for lack of space or permission raises an
+``OSError`` (same errno, same subclass) whose message names the target file and says that the previous
+one is unchanged; the temp file is removed.
 """
 
 from __future__ import annotations
@@ -23,18 +25,31 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     The result gets the usual permissions (0666 minus the umask; mkstemp would leave 0600).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix)
-    os.close(fd)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix or path.suffix)
+        os.close(fd)
+    except OSError as e:
+        raise _named(e, path) from e
     try:
         yield Path(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
+    except OSError as e:
+        if e.errno is None:
+            raise
+        raise _named(e, path) from e
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
+
+
+def _named(err: OSError, path: Path) -> OSError:
+    """``err`` again (same errno, so the same subclass), its message naming the target ``path``."""
+    keep = "the previous file is unchanged" if path.exists() else "no file was made"
+    return OSError(err.errno, f"{path}: not written ({err.strerror}); {keep}")
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
@@ -47,6 +62,22 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to ``path`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
+
+
+def atomic_write_torch(path: str | os.PathLike, obj) -> None:
+    """``torch.save(obj)`` to ``path`` atomically.
+
+    Serialised in memory first, then written as bytes: torch's own file writer reports a full disk as a
+    ``RuntimeError`` ("unexpected pos ..."), a plain write as the ``OSError`` it is (named by atomic_path).
+    """
+    import io
+
+    import torch
+
+    buf = io.BytesIO()
+    torch.save(obj, buf)
+    with atomic_path(path, suffix=".tmp") as tmp:
+        tmp.write_bytes(buf.getbuffer())
 
 
 def atomic_write_json(path: str | os.PathLike, obj, **dump_kw) -> None:

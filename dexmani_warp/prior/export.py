@@ -16,7 +16,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from dexmani_warp.atomic import atomic_path
+from dexmani_warp.atomic import atomic_write_torch
 
 from .config import PriorConfig
 from .encoder import VisualTactileEncoder
@@ -35,8 +35,7 @@ def default_prior_path(variant: str = "dexmani") -> Path:
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> None:
     """torch.save to a temp file in the same folder, then os.replace (never a half-written file)."""
-    with atomic_path(path, suffix=".tmp") as tmp:
-        torch.save(obj, tmp)
+    atomic_write_torch(path, obj)
 
 
 class FrozenPrior(nn.Module):

@@ -22,7 +22,7 @@ import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from dexmani_warp.atomic import atomic_path
+from dexmani_warp.atomic import atomic_write_torch
 from dexmani_warp.dist_info import DistInfo
 
 __all__ = ["DexOnPolicyRunner", "DistInfo", "SyncFreeLogger", "latest_checkpoint", "read_checkpoint"]
@@ -121,8 +121,7 @@ class DexOnPolicyRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
-        with atomic_path(path, suffix=".tmp") as tmp:
-            torch.save(saved, tmp)
+        atomic_write_torch(path, saved)
         self.logger.save_model(str(path), self.current_learning_iteration)
 
 
