@@ -11,8 +11,11 @@ seconds each): a contact model that grips less turns the caps less.
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
+
+from dexmani_warp.cli import run_main
 
 
 def main(argv=None) -> None:
@@ -49,4 +52,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

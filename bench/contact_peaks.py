@@ -18,9 +18,12 @@ stream here (docs/tasks.md "Contact gap 0.01 mm"): a policy that grips is not ra
 from __future__ import annotations
 
 import argparse
+import sys
 
 import numpy as np
 import torch
+
+from dexmani_warp.cli import run_main
 
 HANDS = ("leap", "allegro", "shadow", "xhand")
 TASKS = ("cap", "rotate", "faucet")
@@ -88,4 +91,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -20,9 +20,12 @@ its (and the dt rows') other settings, for the dt check of another contact model
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 
 import torch
+
+from dexmani_warp.cli import run_main
 
 
 def rollout(task: str, hand: str, n: int, device: str, sim, actions: torch.Tensor) -> dict:
@@ -134,4 +137,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import platform
+import sys
 import time
 
 import torch
@@ -23,6 +24,7 @@ import warp as wp
 from dexmani_warp.kernels.manipulability import candidate_manipulability_kernel, vec6f
 from tqdm import tqdm
 
+from dexmani_warp.cli import run_main
 from dexmani_warp.interop import default_device, init_warp, normalize_device, warp_stream
 from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
 
@@ -181,4 +183,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -14,10 +14,12 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 
 import torch
 
+from dexmani_warp.cli import run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.export import FrozenPrior
 from dexmani_warp.prior.model import PriorModel
@@ -170,4 +172,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_main(main))

@@ -23,12 +23,15 @@ import argparse
 import contextlib
 import itertools
 import statistics
+import sys
 import time
 
 import numpy as np
 import torch
 from contact_peaks import world_contacts  # sibling modules (this folder is on sys.path when run as a script)
 from timing import host_syncs, median_ms
+
+from dexmani_warp.cli import run_main
 
 
 def _graph(fn, device):
@@ -192,4 +195,4 @@ def trace(env, act, device, path: str, steps: int = 3) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

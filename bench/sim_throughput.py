@@ -25,11 +25,13 @@ import argparse
 import gc
 import json
 import os
+import sys
 import time
 
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
+from dexmani_warp.cli import run_main
 
 
 def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, sim: tuple = ()) -> dict:
@@ -161,4 +163,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

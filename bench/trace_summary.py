@@ -16,6 +16,9 @@ import argparse
 import collections
 import gzip
 import json
+import sys
+
+from dexmani_warp.cli import run_main
 
 GPU_CATS = ("kernel", "gpu_memset", "gpu_memcpy")
 # (part, substrings of the kernel name), first match wins
@@ -87,4 +90,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

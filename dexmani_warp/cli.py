@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
 from collections.abc import Callable, Sequence
 
@@ -23,8 +24,18 @@ def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(DEBUG_FLAG, action="store_true", help="show the full traceback of an error")
 
 
+_PXR_ERROR = re.compile(r"Error in '[^']*' at line \d+ in file [^:]* : '(.*?)'\s*(?=Error in '|\Z)", re.S)
+
+
 def one_line(err: BaseException) -> str:
-    """The first line of ``err``'s message; the type name is kept unless it is a plain value/OS error."""
+    """The first line of ``err``'s message; the type name is kept unless it is a plain value/OS error.
+
+    USD (pxr) errors, several ``Error in '<C++ function>' ... : '<message>'`` lines, become their messages
+    joined by "; " (they name the file and the line of a malformed ``.usda``).
+    """
+    pxr = [" ".join(m.group(1).split()) for m in _PXR_ERROR.finditer(str(err))]
+    if pxr:
+        return "; ".join(pxr)
     lines = str(err).strip().splitlines()
     msg = lines[0] if lines else ""
     if isinstance(err, (ValueError, OSError)) and msg:

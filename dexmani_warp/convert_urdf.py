@@ -18,6 +18,7 @@ import warnings
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from dexmani_warp.cli import run_main
 from dexmani_warp.hands.registry import BUILTIN, HandMeta, per_joint
 from dexmani_warp.hands.spec import FINGER_SLOTS
 from dexmani_warp.hands.urdf_model import ConversionError, Robot, read_urdf
@@ -315,4 +316,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

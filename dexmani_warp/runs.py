@@ -122,25 +122,25 @@ def claim_output(
         claim.finish()
 
 
-def prepare_output(
+def check_output(
     path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run"
-) -> Claim:
-    """The checks and the move of :func:`claim_output`; call ``claim.finish()`` when the command ends."""
+) -> str:
+    """The checks of :func:`claim_output` without touching anything; -> "new" | "resume" | "overwrite".
+
+    Commands call it in their preflight, so that a refusal comes before any expensive work.
+    """
     p = Path(path)
     if resume and overwrite:
         raise OutputError(f"{p}: --resume continues the {what} there, --overwrite replaces it; pass one")
     if p.exists() and not p.is_dir():
         raise OutputError(f"{p}: is a file, not an output folder")
-    has_files = p.is_dir() and any(p.iterdir())
     if resume:
         if not (p.is_dir() and _has_product(p, product)):
             raise OutputError(f"--resume: {p} holds no {what} to continue (no {_names(product)})")
-        return Claim(p, product, True, None, resume=True)
+        return "resume"
     check_writable(p)
-    if not has_files:
-        existed = p.is_dir()
-        p.mkdir(parents=True, exist_ok=True)
-        return Claim(p, product, existed=existed, backup=None, resume=False)
+    if not (p.is_dir() and any(p.iterdir())):
+        return "new"
     if not overwrite:
         listing = ", ".join(sorted(c.name for c in p.iterdir())[:4])
         raise OutputError(
@@ -153,6 +153,21 @@ def prepare_output(
             f"{p}: holds files that are not a {what} (no {_names(known + list(markers))}); "
             "--overwrite replaces only earlier output of this command, choose another --out"
         )
+    return "overwrite"
+
+
+def prepare_output(
+    path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run"
+) -> Claim:
+    """The checks and the move of :func:`claim_output`; call ``claim.finish()`` when the command ends."""
+    p = Path(path)
+    mode = check_output(p, resume=resume, overwrite=overwrite, product=product, markers=markers, what=what)
+    if mode == "resume":
+        return Claim(p, product, True, None, resume=True)
+    if mode == "new":
+        existed = p.is_dir()
+        p.mkdir(parents=True, exist_ok=True)
+        return Claim(p, product, existed=existed, backup=None, resume=False)
     backup = p.with_name(f"{p.name}.replaced-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}")
     os.replace(p, backup)
     p.mkdir()

@@ -41,3 +41,37 @@ def test_exit_status_systemexit_and_interrupt(capsys):
     assert run_main(_fails(KeyboardInterrupt()), []) == 130
     assert "interrupted" in capsys.readouterr().err
     assert one_line(OSError(28, "No space left on device")) == "[Errno 28] No space left on device"
+
+
+def test_usd_errors_become_their_messages():
+    """pxr's multi-line 'Error in <C++ function> ... : <message>' text: the messages, naming file and line."""
+    msg = (
+        "\n\tError in 'pxr::Sdf_TextFileFormatParser::_RaiseErrorPEGTL' at line 48 in file /opt/x.h : "
+        "'/data/hand.usda:3:3: Expected ) at 'garbage' in </>\n'\n"
+        "\tError in 'pxr::UsdStage::Open' at line 1276 in file /opt/stage.cpp : "
+        "'Failed to open layer @/data/hand.usda@'\n"
+    )
+    assert one_line(RuntimeError(msg)) == (
+        "/data/hand.usda:3:3: Expected ) at 'garbage' in </>; Failed to open layer @/data/hand.usda@"
+    )
+
+
+#: commands whose owners switch them to run_main separately (remove an entry once it is switched)
+PENDING = {"bench/guidance.py", "tasks/static_load.py"}
+
+
+def test_every_command_reports_errors_through_run_main():
+    """Each ``if __name__ == "__main__":`` block of the project ends in ``run_main(main)``."""
+    import ast
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    missing = []
+    for folder in ("dexmani_warp", "kernels", "tasks", "train", "bench"):
+        for f in sorted((root / folder).rglob("*.py")):
+            tree = ast.parse(f.read_text(encoding="utf-8"))
+            for node in tree.body:
+                if isinstance(node, ast.If) and "__main__" in ast.unparse(node.test):
+                    if "run_main(main" not in ast.unparse(node) and str(f.relative_to(root)) not in PENDING:
+                        missing.append(str(f.relative_to(root)))
+    assert not missing, f"commands without one-line errors (dexmani_warp.cli.run_main): {missing}"

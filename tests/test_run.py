@@ -229,3 +229,56 @@ def test_two_gloo_processes_then_resume_in_one(tmp_path):
     assert [r["iteration"] for r in curve] == [1, 2] and curve[1]["env_steps"] == 32 + 2 * 8
     ck2 = torch.load(out / "checkpoint.pt", weights_only=False)
     assert ck2["infos"]["world_size"] == 1 and ck2["infos"]["next_iter"] == 2
+
+
+def test_run_folder_is_never_replaced_silently_nor_left_half_made(tmp_path, monkeypatch):
+    run = _load()
+    out = tmp_path / "run"
+    base = ["--method", "ppo", *TINY, "--iterations", "1", "--no-eval", "--out", str(out)]
+    assert run.main(base) == 0
+    before = (out / "checkpoint.pt").read_bytes()
+    with pytest.raises(SystemExit, match="pass --resume to continue it, --overwrite to replace it"):
+        run.main(base)
+    with pytest.raises(SystemExit, match="pass one"):
+        run.main([*base, "--resume", "--overwrite"])
+    monkeypatch.setattr(run, "make_task_env", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("boom")))
+    with pytest.raises(RuntimeError, match="boom"):  # --overwrite, then the new run fails before a checkpoint
+        run.main([*base, "--overwrite"])
+    assert (out / "checkpoint.pt").read_bytes() == before  # the old run is back
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    with pytest.raises(RuntimeError, match="boom"):  # a new run that fails after starting leaves no folder
+        run.main([*base[:-1], str(tmp_path / "new")])
+    assert not (tmp_path / "new").exists()
+
+
+def test_preflight_names_the_bad_file_before_building_anything(tmp_path, monkeypatch):
+    """Corrupted checkpoint, manifest, object USD and hand USD, a missing split: one line each, fast."""
+    import shutil
+
+    run = _load()
+    monkeypatch.setattr(run, "build", lambda *a, **k: pytest.fail("preflight let a bad input through"))
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "checkpoint.pt").write_bytes(b"PK\x03\x04 truncated")
+    base = ["--method", "ppo", *TINY, "--iterations", "1"]
+    with pytest.raises(SystemExit, match=r"--resume: .*checkpoint.pt: not a readable checkpoint") as e:
+        run.main([*base, "--out", str(out), "--resume"])
+    assert "\n" not in str(e.value)
+    objects = tmp_path / "objects"
+    shutil.copytree(ROOT / "assets_usd" / "objects" / "cap" / "seen", objects / "cap" / "seen")
+    new = ["--out", str(tmp_path / "new"), "--objects-root", str(objects)]
+    fix = r"objects.build --out .*objects --no-docs"
+    with pytest.raises(SystemExit, match=rf"cap/unseen: .*no manifest.*{fix}"):
+        run.main([*base, *new])  # evaluation would need the unseen split: found before training
+    assert not (tmp_path / "new").exists()
+    usd = sorted((objects / "cap" / "seen").glob("*.usda"))[0]
+    usd.write_text(usd.read_text()[:300] + "\n  garbage (\n")
+    with pytest.raises(SystemExit, match=rf"object '{usd.stem}': .*{usd.name}:\d+:\d+: "):
+        run.main([*base, *new, "--no-eval"])
+    (objects / "cap" / "seen" / "manifest.json").write_text('{"format_version": 1, "objects": [')
+    with pytest.raises(SystemExit, match=r"cap/seen: .*manifest.json: not valid JSON"):
+        run.main([*base, *new, "--no-eval"])
+    hand = tmp_path / "hand.usda"
+    hand.write_text("#usda 1.0\n(\n  garbage\n")
+    with pytest.raises(SystemExit, match=rf"--hand {hand}: {hand}:3:\d+: "):
+        run.main([*base, "--hand", str(hand), "--out", str(tmp_path / "h")])

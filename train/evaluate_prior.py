@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 import torch
 
 from dexmani_warp.atomic import atomic_path, atomic_write_json
+from dexmani_warp.cli import run_main
 from dexmani_warp.prior.config import PriorConfig
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
@@ -152,4 +154,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_main(main))

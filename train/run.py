@@ -38,10 +38,14 @@ from dexmani_warp.atomic import atomic_write_bytes
 from dexmani_warp.cli import add_debug_flag, run_main
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, Built, build, make_task_env, wrap_eval_env
-from dexmani_warp.runs import OutputError, check_writable, claim_output
+from dexmani_warp.runs import OutputError, check_output, check_writable, claim_output
 
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
 DEFAULT_METHOD = "dexmani"
+#: what makes a run folder: the product worth keeping, and the files that mark one for --overwrite
+RUN_FILES = dict(
+    product="checkpoint.pt", markers=("curve.json", "curve.csv", "eval.json", "events.out.tfevents.*")
+)
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -291,38 +295,61 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
 
 def preflight(plan: RunPlan) -> None:
     """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
-    file or value: --iterations, --sim, the object manifests (and their USD files) of every split the run
-    loads, the output folder (writable), the checkpoint to resume (readable, same method).
+    file or value: --iterations, --sim, the output folder (refused if it holds a run and neither --resume
+    nor --overwrite is given; writable), the checkpoint to resume (readable, same method), the hand and the
+    object manifests and USD files of every split the run loads.
     """
     args, cfg = plan.args, plan.cfg
     if args.iterations is not None and args.iterations < 0:
         raise SystemExit(f"--iterations {args.iterations}: must be >= 0")
+    if plan.main_rank:  # first: the commonest mistake (a rerun without --resume), before Warp is imported
+        try:
+            check_output(plan.out, resume=args.resume, overwrite=args.overwrite, **RUN_FILES)
+            check_writable(plan.out)
+        except OutputError as err:
+            raise SystemExit(f"[run] {err}") from None
+        if args.resume:
+            check_resumable(plan.ckpt, cfg.method, cfg.guidance)
     try:
         cfg.env_overrides()  # parses --sim
     except ValueError as err:
         raise SystemExit(f"[run] {err}") from None
+    check_assets(cfg, ("seen",) if args.no_eval else ("seen", "unseen"))  # the splits this run loads
+
+
+def check_assets(cfg: BuildCfg, splits: tuple[str, ...]) -> None:
+    """The hand and the objects of ``splits`` can be read: manifests, and every USD file they name.
+
+    A SystemExit line names the flag, the file and what is wrong (a malformed ``.usda``: its line).
+    """
+    from pxr import Usd
+
+    from dexmani_warp.cli import one_line
+    from dexmani_warp.hands import load_hand
     from dexmani_warp.objects.loader import load_manifest
 
-    root = args.objects_root or None
-    for split in ("seen",) if args.no_eval else ("seen", "unseen"):  # the splits this run will load
+    try:
+        load_hand(cfg.hand)
+    except Exception as err:  # noqa: BLE001 - missing file, malformed USD (pxr), missing metadata
+        raise SystemExit(f"[run] --hand {cfg.hand}: {one_line(err)}") from None
+    root = cfg.objects_root or None
+    where = f"--objects-root {root}" if root else "the shipped objects"
+    for split in splits:
         try:
-            load_manifest(cfg.task, split, root)
+            entries = load_manifest(cfg.task, split, root)
         except (OSError, ValueError) as err:
-            where = f"--objects-root {root}" if root else "the shipped objects"
             fix = (
                 f"; write them with: python -m dexmani_warp.objects.build --out {root} --no-docs"
                 if root and isinstance(err, FileNotFoundError)
                 else ""
             )
-            raise SystemExit(f"[run] {where}: {cfg.task}/{split}: {err}{fix}") from None
-    if not plan.main_rank:
-        return
-    if args.resume:
-        check_resumable(plan.ckpt, cfg.method, cfg.guidance)
-    try:
-        check_writable(plan.out)
-    except OutputError as err:
-        raise SystemExit(f"[run] {err}") from None
+            raise SystemExit(f"[run] {where}: {cfg.task}/{split}: {one_line(err)}{fix}") from None
+        for e in entries:
+            try:
+                if Usd.Stage.Open(str(e.usd_path)) is None:
+                    raise ValueError(f"{e.usd_path}: cannot open as USD")
+            except Exception as err:  # noqa: BLE001 - pxr raises its own error type
+                raise SystemExit(f"[run] {where}: object {e.name!r}: {one_line(err)}") from None
 
 
 def resume_state(runner, plan: RunPlan) -> tuple[list[dict], int]:
@@ -534,12 +561,7 @@ def main(argv=None) -> int:
     preflight(plan)
     rank, cfg = plan.dist.rank, plan.cfg
     claim = claim_output(
-        plan.out,
-        resume=args.resume,
-        overwrite=args.overwrite,
-        product="checkpoint.pt",
-        markers=("curve.json", "curve.csv", "eval.json", "events.out.tfevents.*"),
-        active=plan.main_rank,
+        plan.out, resume=args.resume, overwrite=args.overwrite, active=plan.main_rank, **RUN_FILES
     )
     try:
         with claim:

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 from tqdm import tqdm
 
+from dexmani_warp.cli import run_main
 from dexmani_warp.convert_urdf import convert
 from dexmani_warp.hands.loader import assets_dir
 from dexmani_warp.hands.registry import BUILTIN
@@ -42,4 +44,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_main(main))

@@ -11,9 +11,12 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
+
+from dexmani_warp.cli import run_main
 
 from .loader import REPO_ROOT
 from .registry import BUILTIN
@@ -158,4 +161,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    sys.exit(run_main(main))

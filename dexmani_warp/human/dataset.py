@@ -12,6 +12,7 @@ and frame; with ``skip_bad=True`` it is left out and listed in ``dataset.skipped
 
 from __future__ import annotations
 
+import sys
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -20,6 +21,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from tqdm import tqdm
+
+from dexmani_warp.cli import run_main
 
 from .format import RecordingFile, RecordingFormatError, list_recordings
 from .labels import LabelConfig, load_labels
@@ -274,4 +277,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -9,11 +9,13 @@ from __future__ import annotations
 
 import argparse
 import re
+import sys
 from pathlib import Path
 
 from tqdm import tqdm
 
 from dexmani_warp.atomic import atomic_write_text
+from dexmani_warp.cli import run_main
 
 from . import caps, faucets, rotate
 from .manifest import ASSETS_ROOT, ManifestEntry, entry_from_spec, manifest_path, write_manifest
@@ -104,4 +106,4 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))
