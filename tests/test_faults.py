@@ -202,3 +202,55 @@ def test_a_read_only_output_folder_is_refused_before_any_work(tmp_path):
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and f"{ro / 'cap'}: the output folder is not writable" in err[0], proc.stderr
     assert (ro / "keep.txt").read_text() == "earlier work"
+
+
+def test_a_training_run_killed_between_checkpoints_resumes(tmp_path, monkeypatch):
+    """SIGKILL of train/run.py after some checkpoints: --resume continues at the last one, same curve."""
+    import importlib.util
+    import json
+    import time
+
+    from dexmani_warp.rl.runner import read_checkpoint
+
+    out = tmp_path / "run"
+    tiny = [
+        "--method",
+        "ppo",
+        "--device",
+        "cpu",
+        "--preset",
+        "cpu",
+        "--num-envs",
+        "2",
+        "--episode-length",
+        "6",
+    ]
+    tiny += ["--save-every", "1", "--no-eval", "--out", str(out)]
+    env = {k: v for k, v in os.environ.items() if k not in ("RANK", "LOCAL_RANK", "WORLD_SIZE")}
+    proc = subprocess.Popen(
+        [sys.executable, str(ROOT / "train" / "run.py"), *tiny, "--iterations", "500"], cwd=ROOT,
+        env=dict(env, OMP_NUM_THREADS="1"), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    deadline = time.time() + 300
+    try:
+        while time.time() < deadline and proc.poll() is None:
+            ck = out / "checkpoint.pt"
+            if ck.is_file() and read_checkpoint(ck)["infos"]["next_iter"] >= 2:
+                break
+            time.sleep(0.5)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    n = read_checkpoint(out / "checkpoint.pt")["infos"]["next_iter"]
+    assert n >= 2
+    spec = importlib.util.spec_from_file_location("dexmani_train_run_faults", ROOT / "train" / "run.py")
+    run = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = run
+    spec.loader.exec_module(run)
+    for k in ("RANK", "LOCAL_RANK", "WORLD_SIZE"):
+        monkeypatch.delenv(k, raising=False)
+    assert run.main([*tiny, "--iterations", "1", "--resume"]) == 0  # one more
+    curve = json.loads((out / "curve.json").read_text())
+    assert [r["iteration"] for r in curve] == list(range(1, n + 2))
+    assert read_checkpoint(out / "checkpoint.pt")["infos"]["next_iter"] == n + 1
