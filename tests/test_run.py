@@ -278,6 +278,10 @@ def test_preflight_names_the_bad_file_before_building_anything(tmp_path, monkeyp
     (objects / "cap" / "seen" / "manifest.json").write_text('{"format_version": 1, "objects": [')
     with pytest.raises(SystemExit, match=r"cap/seen: .*manifest.json: not valid JSON"):
         run.main([*base, *new, "--no-eval"])
+    prior = tmp_path / "prior.pt"
+    prior.write_bytes(pathlib.Path(_tiny_prior(tmp_path / "p.pt")).read_bytes()[:1000])
+    with pytest.raises(SystemExit, match=rf"--prior: {prior}: not a readable frozen prior"):
+        run.main(["--method", "dexmani", "--prior", str(prior), *base[2:], "--out", str(tmp_path / "d")])
     hand = tmp_path / "hand.usda"
     hand.write_text("#usda 1.0\n(\n  garbage\n")
     with pytest.raises(SystemExit, match=rf"--hand {hand}: {hand}:3:\d+: "):

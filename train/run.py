@@ -293,11 +293,11 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
     return RunPlan(args, dist, cfg, iterations, out, tag)
 
 
-def preflight(plan: RunPlan) -> None:
+def preflight(plan: RunPlan):
     """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
     file or value: --iterations, --sim, the output folder (refused if it holds a run and neither --resume
     nor --overwrite is given; writable), the checkpoint to resume (readable, same method), the hand and the
-    object manifests and USD files of every split the run loads.
+    object manifests and USD files of every split the run loads, the frozen prior (returned, loaded).
     """
     args, cfg = plan.args, plan.cfg
     if args.iterations is not None and args.iterations < 0:
@@ -315,6 +315,20 @@ def preflight(plan: RunPlan) -> None:
     except ValueError as err:
         raise SystemExit(f"[run] {err}") from None
     check_assets(cfg, ("seen",) if args.no_eval else ("seen", "unseen"))  # the splits this run loads
+    return load_prior(cfg)
+
+
+def load_prior(cfg: BuildCfg):
+    """The frozen prior of ``cfg`` on its device (None for ppo); a SystemExit line if it cannot be used."""
+    if cfg.method == "ppo":
+        return None
+    from dexmani_warp.prior.export import load_frozen_prior
+    from dexmani_warp.rl.methods import PRIOR_VARIANT
+
+    try:
+        return load_frozen_prior(cfg.prior, expect_variant=PRIOR_VARIANT[cfg.method], device=cfg.device)
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"[run] --prior: {err}") from None
 
 
 def check_assets(cfg: BuildCfg, splits: tuple[str, ...]) -> None:
@@ -558,7 +572,7 @@ def main(argv=None) -> int:
     t_start = time.time()  # --max-minutes counts from here (env build and kernel compile included)
     torch.set_num_threads(1)
     plan = plan_run(args, DistInfo.from_env())  # torchrun: rank / world size; files from rank 0 only
-    preflight(plan)
+    prior = preflight(plan)
     rank, cfg = plan.dist.rank, plan.cfg
     claim = claim_output(
         plan.out, resume=args.resume, overwrite=args.overwrite, active=plan.main_rank, **RUN_FILES
@@ -573,9 +587,8 @@ def main(argv=None) -> int:
                 )
             torch.manual_seed(args.seed + rank)
             env = make_task_env(cfg, seed=args.seed + rank)
-            built = build(
-                cfg, env=env, log_dir=plan.out if plan.main_rank else None, runner_cls=make_runner_class()
-            )
+            log_dir = plan.out if plan.main_rank else None
+            built = build(cfg, env=env, prior=prior, log_dir=log_dir, runner_cls=make_runner_class())
             curve, next_it = resume_state(built.runner, plan) if args.resume else ([], 0)
             train(plan, built, curve, next_it, t_start)
             if plan.dist.is_distributed:

@@ -152,7 +152,11 @@ def load_frozen_prior(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no frozen prior there (run train/pretrain.py, see docs/prior.md)")
-    payload = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - pickle / zip / EOF errors of a damaged file all mean the same
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ValueError(f"{path}: not a readable frozen prior (truncated or corrupted: {first})") from e
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ValueError(
             f"{path}: not a frozen prior (format field {payload.get('format')!r}, want {FORMAT!r})"

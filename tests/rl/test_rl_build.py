@@ -1,0 +1,35 @@
+"""rl/build.py: the configuration a checkpoint records, and what it refuses."""
+
+import pytest
+
+from dexmani_warp.rl import methods
+from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, checkpoint_build_cfg
+
+
+def test_methods_match_the_method_table():
+    assert METHODS == methods.METHODS  # rl/build.py keeps its own copy to stay import-light
+    assert set(GUIDED) == {m for m in METHODS if m in ("dexmani", "vta-e")}
+
+
+def test_round_trip_and_preset_overrides():
+    cfg = BuildCfg(task="faucet", hand="xhand", method="dexmani", prior="p.pt", preset="cpu",
+                   ppo_overrides={"actor_hidden": [32, 32]}, sim=["dt=1/120"], num_envs=3)  # fmt: skip
+    back = BuildCfg.from_dict(cfg.to_dict(), device="cuda")
+    assert back == BuildCfg(**{**cfg.to_dict(), "device": "cuda"})
+    assert back.ppo().actor_hidden == [32, 32] and back.envs == 3
+    assert BuildCfg(preset="paper").envs == 200  # the preset's env count when num_envs is None
+
+
+def test_older_checkpoints_and_refusals():
+    args = dict(task="cap", hand="leap", preset=None, device="cpu", num_envs=2, sim=[], objects_root="",
+                episode_length=None, seed=1, encode_every=1, prior=None)  # fmt: skip
+    cfg = checkpoint_build_cfg("c.pt", {"args": args, "method": "ppo"})
+    assert (cfg.method, cfg.preset, cfg.num_envs, cfg.seed) == ("ppo", "cpu", 2, 1)
+    with pytest.raises(ValueError, match="c.pt: the checkpoint does not record its PPO preset"):
+        checkpoint_build_cfg("c.pt", {"args": {**args, "device": None}, "method": "ppo"})
+    with pytest.raises(ValueError, match="c.pt: no training configuration"):
+        checkpoint_build_cfg("c.pt", None)
+    with pytest.raises(ValueError, match="needs a frozen prior file"):
+        BuildCfg(method="vt")
+    with pytest.raises(ValueError, match="method: expected one of"):
+        BuildCfg(method="sac")
