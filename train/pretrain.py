@@ -107,9 +107,10 @@ def build_data(args, cfg, say=print):
     train = window_dataset(args.data, cfg, train_ids, skip_bad=args.skip_bad)
     val = window_dataset(args.data, cfg, val_ids, skip_bad=args.skip_bad) if val_ids else None
     if args.skip_bad:
-        skipped += train.skipped + (val.skipped if val is not None else [])
+        found = skipped + train.skipped + (val.skipped if val is not None else [])
+        skipped = dict(reversed(found))  # one line per recording (the first reason found)
         say(f"--skip-bad: {len(skipped)} bad recording(s) left out" + (":" if skipped else ""))
-        for path, why in skipped:
+        for path, why in skipped.items():
             say(f"  skipped {path}: {why.removeprefix(str(path) + ': ')}")
     return train, val
 

@@ -7,10 +7,11 @@
     python train/run.py --out runs/cap_leap --resume --max-minutes 8        # continue a run (same curve)
     torchrun --nproc_per_node=G train/run.py ...                            # G processes, --num-envs each
 
-Flow (``main``): parse args -> plan (method, prior, preset, folder) -> preflight (flags, --sim, object
-manifests of every split the run loads, output folder writable, resume checkpoint readable) -> claim the run
-folder -> build env, method wrapper and runner (``dexmani_warp.rl.build``) -> learn in chunks (checkpoint +
-curve after each) -> evaluate seen/unseen through the same wrapper.
+Flow (``main``): parse args -> plan (method, prior, preset, folder) -> preflight (output folder, resume
+checkpoint, --sim, hand, object manifests and USD files of every split the run loads, frozen prior; each
+failure one line) -> claim the run folder -> build env, method wrapper and runner
+(``dexmani_warp.rl.build``) -> learn in chunks (checkpoint + curve after each) -> evaluate seen/unseen
+through the same wrapper.
 
 Outputs in --out: ``checkpoint.pt`` (latest, atomic, after every --save-every iterations; it records the
 whole configuration, so ``train/export.py`` needs only the file), TensorBoard events,
@@ -265,6 +266,7 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
     preset = args.preset or ("cpu" if device == "cpu" else "throughput")
     iterations = args.iterations if args.iterations is not None else (3 if device == "cpu" else 2000)
     tag = f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
+    compiled = args.compile_encoder if args.compile_encoder is not None else device.startswith("cuda")
     cfg = BuildCfg(
         task=args.task,
         hand=args.hand,
@@ -276,9 +278,7 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
         device=device,
         seed=args.seed,
         encode_every=args.encode_every,
-        compile_encoder=args.compile_encoder
-        if args.compile_encoder is not None
-        else device.startswith("cuda"),
+        compile_encoder=compiled,
         objects_root=args.objects_root,
         sim=list(args.sim),
         episode_length=args.episode_length,
