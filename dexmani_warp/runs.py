@@ -3,7 +3,7 @@
 Every command that writes a folder of results (``train/run.py``, ``train/pretrain.py``, the synthetic
 generator) claims it first::
 
-    check_writable(out)                                   # before any expensive work
+    check_output(out, resume=a.resume, overwrite=a.overwrite)  # in the preflight: refusals come first
     with claim_output(out, resume=a.resume, overwrite=a.overwrite, product="checkpoint.pt"):
         ...                                               # train; writes out/checkpoint.pt atomically
 

@@ -19,8 +19,11 @@ def test_remapped_packages_import_inside_dexmani_warp():
     assert pathlib.Path(tasks.__file__).parent == ROOT / "tasks"
 
 
+DATA_FOLDERS = {"dexmani_warp.hands.urdf", "dexmani_warp.prior.pretrained"}  # package data, no __init__.py
+
+
 def test_every_package_folder_is_listed_in_pyproject():
-    found = {"dexmani_warp.kernels", "dexmani_warp.tasks"}
+    found = {"dexmani_warp.kernels", "dexmani_warp.tasks", *DATA_FOLDERS}
     for init in (ROOT / "dexmani_warp").rglob("__init__.py"):
         rel = init.parent.relative_to(ROOT)
         found.add(".".join(rel.parts))

@@ -71,6 +71,11 @@ def penetration(
     return float(max(0.0, -d[:, ~pad].min())), float(max(0.0, -d[:, pad].min()))
 
 
+#: report figures that must be finite (a NaN here fails the recording)
+_CHECKED = ("rotation_rad", "contacts_mean", "contact_fraction_ok", "bone_std_max_m")
+_CHECKED += ("joint_violation_max_rad", "penetration_max_m", "ldlj", "sparc")
+
+
 def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
     """Report dict of one recording; ``report["failures"]`` lists the failed checks (empty = valid)."""
     with RecordingFile(path) as rf:  # every read below is checked (format.CheckedDataset)
@@ -121,16 +126,6 @@ def validate_recording(path, th: Thresholds = Thresholds()) -> dict:
         fails.append(f"penetration {rep['penetration_max_m'] * 1e3:.2f} mm")
     rep["failures"] = fails
     return rep
-
-
-_CHECKED = (
-    "rotation_rad",
-    "contacts_mean",
-    "contact_fraction_ok",
-    "bone_std_max_m",
-    "joint_violation_max_rad",
-)
-_CHECKED += ("penetration_max_m", "ldlj", "sparc")
 
 
 def unreadable_report(path, err: Exception) -> dict:
