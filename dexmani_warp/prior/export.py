@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-from dexmani_warp.atomic import atomic_path
+from dexmani_warp.atomic import atomic_write_torch
 
 from .config import PriorConfig
 from .encoder import VisualTactileEncoder
@@ -37,8 +37,7 @@ def default_prior_path(variant: str = "dexmani") -> Path:
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> None:
     """torch.save to a temp file in the same folder, then os.replace (never a half-written file)."""
-    with atomic_path(path, suffix=".tmp") as tmp:
-        torch.save(obj, tmp)
+    atomic_write_torch(path, obj)
 
 
 class FrozenPrior(nn.Module):
@@ -247,7 +246,11 @@ def load_frozen_prior(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"{path}: no frozen prior there (run train/pretrain.py, see docs/prior.md)")
-    payload = torch.load(path, map_location="cpu", weights_only=True)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - pickle / zip / EOF errors of a damaged file all mean the same
+        first = (str(e).strip().splitlines() or [type(e).__name__])[0]
+        raise ValueError(f"{path}: not a readable frozen prior (truncated or corrupted: {first})") from e
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ValueError(
             f"{path}: not a frozen prior (format field {payload.get('format')!r}, want {FORMAT!r})"
