@@ -1,8 +1,8 @@
 """Benchmark the manipulability kernels: candidates/s and ms per call for B envs x K candidates x D joints.
 
-    python bench/manipulability.py          # GPU if torch sees one: B in {1024, 8192}, K = 9, D in {16, 24}
-    python bench/manipulability.py --quick  # small CPU-sized run
-    python bench/manipulability.py --device cpu --B 1024 --D 16 --iters 5
+    python bench/manipulability_kernels.py          # GPU if present: B in {1024, 8192}, K = 9, D in {16, 24}
+    python bench/manipulability_kernels.py --quick  # small CPU-sized run
+    python bench/manipulability_kernels.py --device cpu --B 1024 --D 16 --iters 5
 
 For each config it times (after warm-up, with CUDA events on GPU, wp.synchronize on CPU):
   api    candidate_manipulability_change(..., m_t=m_t, validate=False), the torch call incl. Python overhead
