@@ -8,6 +8,7 @@ inside the run's folder) holding ``result.json`` and, where they are small, the 
     kind      what was measured, one of KINDS (decides how bench/report_benchmarks.py tabulates it)
     topic     one line: what the measurement was for
     date      YYYY-MM-DD (UTC) of the run
+    time      HH:MM:SSZ (UTC) of the run, optional: orders measurements of one day
     commit    git commit of the tree that ran, or null when the tree was not a git checkout
     device    {"name": "NVIDIA H100 80GB HBM3", "gpu": "h100", ...}: the card (or "CPU", "cpu")
     versions  {"python", "torch", "warp", "newton", "mujoco_warp", "rsl_rl", "cuda"}: those known
@@ -94,6 +95,8 @@ def validate(result: dict, where: str = "result.json") -> dict:
     for i, row in enumerate(result["figures"]):
         if not isinstance(row, dict):
             raise ResultError(f"{where}: figures[{i}] must be an object, got {row!r:.60}")
+    if "time" in result and not re.fullmatch(r"\d{2}:\d{2}:\d{2}Z", str(result["time"])):
+        raise ResultError(f"{where}: field 'time' is {result['time']!r}, expected HH:MM:SSZ (UTC)")
     if "commit" in result and result["commit"] is not None and not isinstance(result["commit"], str):
         raise ResultError(f"{where}: field 'commit' must be a string or null")
     return result
@@ -197,8 +200,10 @@ def git_commit(cwd: str | os.PathLike | None = None) -> str | None:
         return None
 
 
-def today() -> str:
-    return datetime.now(UTC).strftime("%Y-%m-%d")
+def now() -> tuple[str, str]:
+    """(date, time) in UTC: ("2026-12-14", "07:09:16Z")."""
+    t = datetime.now(UTC)
+    return t.strftime("%Y-%m-%d"), t.strftime("%H:%M:%SZ")
 
 
 def sim_resolved(overrides: list[str] | tuple[str, ...] = ()) -> dict:
