@@ -520,6 +520,31 @@ def report(found, defaults, base: Path) -> str:
         found,
         defaults,
         base,
+        "contact_peaks",
+        "Contacts and constraint rows per world (`bench/contact_peaks.py`)",
+        "Per world and control step under random or PPO-like actions: the Newton contacts the solver gets "
+        "and MuJoCo-Warp's constraint rows, against the buffers (`nconmax`, `njmax`); the last column counts "
+        "world-steps past `njmax`.",
+        [
+            ("hand", lambda rs: rs[0].data["hand"]),
+            ("task", lambda rs: rs[0].data["task"]),
+            ("settings", lambda rs: code(rs[0].settings)),
+            (
+                "contacts mean / p99 / max",
+                lambda rs: "{contacts_mean} / {contacts_p99} / {contacts_max}".format(**rs[0].data),
+            ),
+            (
+                "rows mean / p99 / max",
+                lambda rs: "{rows_mean} / {rows_p99} / {rows_max}".format(**rs[0].data),
+            ),
+            ("over njmax", f("over_njmax")),
+        ],
+        lambda r: (r.data["hand"], r.data["task"], r.settings, r.gpu),
+    )
+    out += sec_simple(
+        found,
+        defaults,
+        base,
         "kernels",
         "Manipulability kernels (`bench/manipulability_kernels.py`)",
         "B envs × K candidates × D joints: the torch API call, the bare Warp launch and the launch replayed "

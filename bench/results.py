@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import platform
 import re
@@ -39,6 +40,7 @@ KINDS = {
     "sim_throughput": "simulation throughput (bench/sim_throughput.py)",
     "dt_check": "physics accuracy against a finer dt (bench/dt_accuracy.py)",
     "sim_profile": "where a control step goes (bench/sim_profile.py, bench/trace_summary.py)",
+    "contact_peaks": "contacts and constraint rows per world (bench/contact_peaks.py)",
     "guidance": "guidance, vision and iteration time (bench/guidance.py)",
     "kernels": "manipulability kernels (bench/manipulability_kernels.py)",
     "prior_cost": "prior pretraining and encoding cost (bench/prior.py)",
@@ -121,11 +123,23 @@ def load_all(root: str | os.PathLike) -> list[tuple[Path, dict]]:
     return sorted(found, key=lambda fr: (fr[1]["date"], str(fr[0])))
 
 
+def finite(obj):
+    """``obj`` with every NaN / inf float replaced by None (JSON has no NaN; a missing figure is null)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite(v) for v in obj]
+    return obj
+
+
 def write(folder: str | os.PathLike, result: dict) -> Path:
     """Validate ``result`` and write ``folder/result.json`` atomically (temp file + os.replace)."""
     from dexmani_warp.atomic import atomic_write_text
 
     path = Path(folder) / "result.json"
+    result = finite(result)
     validate(result, str(path))
     atomic_write_text(path, json.dumps(result, indent=1, sort_keys=False) + "\n")
     return path
