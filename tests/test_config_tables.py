@@ -1,0 +1,61 @@
+"""docs/gen_config_tables.py: the defaults tables come from the dataclasses and the comments beside them."""
+
+import dataclasses
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+spec = importlib.util.spec_from_file_location("gen_config_tables", ROOT / "docs" / "gen_config_tables.py")
+GEN = importlib.util.module_from_spec(spec)
+sys.modules["gen_config_tables"] = GEN  # its dataclass resolves its annotations through sys.modules
+spec.loader.exec_module(GEN)
+
+
+def _module(tmp_path, source: str):
+    path = tmp_path / "fixture_cfg.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("fixture_cfg", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["fixture_cfg"] = mod  # dataclasses resolve string annotations through sys.modules
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_fields_comments_units_and_defaults(tmp_path):
+    mod = _module(
+        tmp_path,
+        '''
+import math
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Demo:
+    """A fixture."""
+
+    # --- a section header, not a note of the next field
+    dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps
+    # a reason written above the field,
+    # over two lines
+    njmax: int = 180
+    eye: tuple[float, float] = (0.1, 0.2)  # m, wrist frame
+    hidden: list[int] = field(default_factory=lambda: [64, 64])  # [64, 64] is a shape, not a unit
+    angle: float = math.pi
+    bare: bool = True
+''',
+    )
+    rows = {f.name: f for f in GEN.table_of(mod.Demo)}
+    assert list(rows) == [f.name for f in dataclasses.fields(mod.Demo)]
+    assert (rows["dt"].unit, rows["dt"].why) == ("s", "physics step; 12 substeps")
+    assert rows["dt"].default == "1.0 / 240.0 = 0.00416667" and rows["dt"].type == "float"
+    assert (rows["njmax"].unit, rows["njmax"].why) == ("", "a reason written above the field, over two lines")
+    assert (rows["eye"].unit, rows["eye"].why) == ("m", "wrist frame")
+    assert rows["hidden"].default == "[64, 64]" and rows["hidden"].unit == ""
+    assert rows["angle"].default == "math.pi = 3.14159" and rows["bare"].why == ""
+    table = "\n".join(GEN.render_table(GEN.table_of(mod.Demo)))
+    assert "| `bare` | `bool` | `True` |  | — |" in table
+
+
+def test_committed_config_page_is_up_to_date():
+    assert GEN.main(["--check"]) == 0, "docs/config.md is stale: run python docs/gen_config_tables.py"
