@@ -1,5 +1,5 @@
-"""Peak contacts and constraint rows per world, for sizing ``SimCfg.nconmax`` / ``njmax`` (DESIGN.md: "size
-nconmax/njmax from measured peak contacts").
+"""Peak contacts and constraint rows per world, for sizing ``SimCfg.nconmax`` / ``njmax`` from measured peaks
+rather than guesses.
 
     python bench/contact_peaks.py --device cpu --envs 64 --steps 30          # every hand and task
     python bench/contact_peaks.py --hands leap --tasks cap --envs 8192 --steps 50   # one pair on the GPU
@@ -12,7 +12,7 @@ step it reads each world's Newton contacts (what the solver is handed) and MuJoC
 (``nefc``), and reports their mean, 99th percentile and maximum over worlds and steps against the buffers.
 A world that fills a buffer loses contacts or rows (MuJoCo-Warp warns), so the maxima should sit well below
 them; the last column counts the (world, step) pairs past ``njmax``. PPO itself found more rows than any
-stream here (docs/tasks.md "Contact gap 0.01 mm"): a policy that grips is not random.
+stream here (docs/tasks.md, "Why these settings"): a policy that grips is not random.
 """
 
 from __future__ import annotations

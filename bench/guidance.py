@@ -9,7 +9,7 @@ Prints the device, the configuration and per-part milliseconds (CUDA events; med
 part splits the render into raytrace and shading and times the raytrace in each ``--render-orders`` thread
 order; the iteration part prints each run's rollout split (task env.step, render, encoder, frame history,
 guidance, rest) from CUDA events around those calls, with no host syncs added.
-Target (DESIGN.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
+Target (docs/architecture.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
 """
 
 from __future__ import annotations

@@ -10,59 +10,62 @@ from dataclasses import dataclass, field
 class SimCfg:
     """Physics settings (SolverMuJoCo / mujoco_warp, Newton collision); docs/tasks.md has the dt check."""
 
-    dt: float = 1.0 / 240.0  # physics step [s]; 12 substeps per 20 Hz control step
-    control_hz: float = 20.0  # policy rate [Hz]
-    # MuJoCo solver iterations, a cap: at 8192 worlds the loop runs until the slowest world converges
-    # (docs/tasks.md "Solver iteration cap"; 10 until session H: as accurate, 14 % slower on the H100)
+    # physics step [s]: 12 substeps per 20 Hz control step; 1/120 nearly doubles the dt check's force error
+    # and 1/480 halves the control rate (docs/tasks.md "Why these settings")
+    dt: float = 1.0 / 240.0
+    control_hz: float = 20.0  # policy rate [Hz] (supplement)
+    # MuJoCo solver iterations, a cap: at 8192 worlds the loop runs until the slowest world converges, so the
+    # cap is the solver's cost; 5 is as accurate as 10 on the dt check at scale and 1.16x as fast
     iterations: int = 5
-    ls_iterations: int = 10  # MuJoCo line-search iterations
-    # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; MuJoCo's
-    # 1e-8 is raised to 1e-6 by MuJoCo-Warp in float32 (the default until session K). 1e-4: +0.75 % at 8192
-    # worlds on the H100, force error of the dt check at scale within its noise (docs/tasks.md, session K)
+    ls_iterations: int = 10  # MuJoCo line-search iterations; fewer cost force accuracy and gain no speed
+    # a world's solve stops once its (inertia-scaled) improvement or gradient falls below this; 1e-4 instead
+    # of MuJoCo-Warp's float32 1e-6 is +0.75 % at 8192 worlds, the dt check's force error within its noise
     tolerance: float = 1e-4
     ls_tolerance: float = 0.01  # MuJoCo line-search tolerance (its default)
     # "conditional": the solver loop is a CUDA-graph while node that stops when every world has converged;
     # "unrolled": always ``iterations`` passes (converged worlds return early), every kernel a graph node
     solver_loop: str = "conditional"
-    # friction cone: elliptic (the exact Coulomb cone) with impratio 10. "pyramidal" (MuJoCo's default,
-    # incremental Newton solver) is 1.3-1.5x faster at 8192 worlds but needs impratio 1 and grips caps less:
-    # docs/tasks.md "Friction cone" (--sim cone=pyramidal impratio=1 njmax=300 collide_every=2)
+    # friction cone: elliptic (the exact Coulomb cone). "pyramidal" (MuJoCo's default, incremental Newton
+    # solver) is 1.3-1.5x faster at 8192 worlds but grips the caps about half as well per newton of squeeze
+    # and needs impratio 1: --sim cone=pyramidal impratio=1 njmax=300 collide_every=2 (docs/tasks.md)
     cone: str = "elliptic"
-    impratio: float = 10.0
-    integrator: str = "implicitfast"
-    # constraint rows per world, a capacity (the physics is the same while no world needs more): 128
-    # overflowed at 8192 worlds and in 140 world-steps of 11.3 M in PPO on LEAP + cap (session J); 160 in 1
-    # world-step of PPO, which asked for up to 164 rows at a control step's end; 8192 random-action worlds
-    # up to 115 (session K). A world past it loses the extra rows and is counted (stats "row_overflow",
-    # "rows_peak" in train/run.py's curve); 200 until session K; a pyramid needs ~300
+    impratio: float = 10.0  # friction stiffer than the normal force; MuJoCo advises it for elliptic cones
+    integrator: str = "implicitfast"  # MuJoCo's recommended one: implicit in the velocity-dependent forces
+    # constraint rows per world, a capacity (the physics is the same while no world needs more, but some
+    # MuJoCo-Warp kernels launch over every slot): PPO on LEAP + cap asks for up to 164 rows per world at a
+    # control step's end, and 128 overflowed in training. A world past it loses the extra rows for that
+    # substep and is counted (env stats "row_overflow", "rows_peak"); a pyramidal cone needs ~300
     njmax: int = 180
     # contact points per world, pooled over the worlds (MuJoCo-Warp's naconmax = nconmax x worlds): PPO on
-    # LEAP + cap found at most 3.3 per world in one collision pass (stats "contacts_peak"; 11-13 with
-    # collide_every=2); 100 until session I, 64 until session K
+    # LEAP + cap finds at most 3.3 per world in one collision pass (stats "contacts_peak"; 11-13 with
+    # collide_every=2)
     nconmax: int = 32
     # speculative detection distance [m]; Newton's narrow phase handles every shape pair whose grown AABBs
     # overlap. None = 0.01 mm with a collision pass every substep, where a positive gap changes the work, not
     # the physics (MuJoCo's margin is 0: a contact found at a positive distance never becomes a constraint
-    # row; 5 mm until session H, 1 mm in session H, 0.1 mm in session I; exactly 0 loses touching contacts
-    # whose computed distance rounds above 0), and 5 mm with collide_every > 1, where it decides which
-    # contacts the substeps between passes see (docs/tasks.md "Contact gap 0.01 mm")
+    # row; exactly 0 loses touching contacts whose computed distance rounds above 0), and 5 mm with
+    # collide_every > 1, where it decides which contacts the substeps between passes see (docs/tasks.md)
     contact_gap: float | None = None
     # substeps between collision passes: 1 = every substep; k > 1 reuses the contact set for k substeps
-    # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass)
+    # (the solver recomputes each contact's distance from the current poses; new ones come at the next pass).
+    # k = 2 is 1.16x as fast at +12 % dt-check force error with the elliptic cone
     collide_every: int = 1
-    friction: float = 1.0  # shape friction coefficient of hand and object
+    friction: float = 1.0  # shape friction coefficient of hand and object (object materials carry their own)
     # the hand's capsule colliders as 74-vertex convex hulls (±0.4 mm of the capsule): every collider is then
     # a box, convex mesh or plane and Newton's narrow phase compiles its lean GJK/MPR kernels. Measured
-    # slower (exhaustive hull support) and less accurate: docs/tasks.md "Contact gap 1 mm" (session H)
+    # slower (exhaustive hull support below 256 vertices) and less accurate (faceted pads on faceted caps)
     lean_colliders: bool = False
     # the hand's box colliders as 8-vertex convex meshes (the same boxes): Newton then resolves a hand box
     # overlapping an object hull as any hull pair (MPR portal) instead of its exact box-hull depth
-    # certificate, which led the narrow phase's GPU time: 1.06x on the H100, force error within the dt
-    # check's noise at scale (+1.3-1.8 %; docs/tasks.md "Contact gap 0.1 mm, box hulls")
+    # certificate, which led the narrow phase's GPU time: 1.06x at 8192 worlds, the dt check's force error
+    # within its noise (+1.3-1.8 %)
     box_hulls: bool = True
-    filter_fixed_bases: bool = True  # no table pairs for fixed object bases (both immobile)
-    use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU)
+    # no table pairs for fixed object bases: both are immobile and the solver drops such contacts anyway, so
+    # Newton's narrow phase skips work (same physics, a third fewer contacts)
+    filter_fixed_bases: bool = True
+    use_graph: bool = True  # capture the substep loop in a Warp graph (CUDA graph on GPU): one launch a step
     # contact buffer [slots]: -1 = what the solver takes (nconmax per world), 0 = Newton's own estimate
+    # (21.7 M slots, ~2 GB and 2 ms per control step more at 8192 LEAP worlds)
     rigid_contact_max: int = -1
     broad_phase: str = ""  # "" = Newton's choice (explicit pair list) | nxn | sap | explicit
     explode_speed: float = 100.0  # |qd| above this [rad/s or m/s] marks a world as exploded

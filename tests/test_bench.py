@@ -72,7 +72,7 @@ def test_dt_accuracy_compares_variants_with_the_reference(capsys):
 
 
 def test_guidance_bench_vision_and_iteration_parts(capsys):
-    """The parts GPU session scripts rely on: render split, both shadings, encoder, PPO vs DexMani rows."""
+    """The parts bench/suite.py reads: render split, both shadings, encoder, PPO vs DexMani rows."""
     _load("guidance").main(
         ["--device", "cpu", "--envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
         + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]

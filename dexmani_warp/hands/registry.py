@@ -52,7 +52,7 @@ class HandMeta:
     kd: float | dict[str, float]
     armature: float = 1e-3
     # joint-limit stiffness [N·m/rad] and damping [N·m·s/rad] (Newton's defaults); a light link at dt 1/240
-    # bounces off a limit this stiff (docs/tasks.md "The Shadow chatter and its cause")
+    # bounces off a limit this stiff (docs/tasks.md "Why the Shadow hand has its own joint-limit gains ...")
     limit_ke: float = 1e4
     limit_kd: float = 10.0
     effort: float | None = None
@@ -126,10 +126,10 @@ SHADOW = HandMeta(
     kp={"*": 5.0, "WRJ2": 30.0, "WRJ1": 30.0},
     kd={"*": 0.1, "WRJ2": 1.0, "WRJ1": 1.0},
     armature=1e-3,
-    limit_ke=1e3,  # with Newton's 1e4 / 10 the open hand's joints bounced on their limits (0.1-0.3 rad/s)
+    limit_ke=1e3,  # with Newton's 1e4 / 10 the open hand's joints bounce on their limits (0.1-0.3 rad/s)
     limit_kd=3.0,
     # 0.05 rad inside the joints whose zero is a limit: a drive target on a limit makes these light links
-    # bounce off it (LFJ5 and THJ4 at ±0.5 rad/s at rest; the pad force chattered, docs/tasks.md static load)
+    # bounce off it (LFJ5 and THJ4 at ±0.5 rad/s at rest, the pad force chatters; docs/tasks.md static load)
     default_q={
         j: 0.05 for j in ("FFJ2", "FFJ1", "MFJ2", "MFJ1", "RFJ2", "RFJ1", "LFJ5", "LFJ2", "LFJ1", "THJ4")
     },

@@ -1,9 +1,9 @@
 """Typed hand description (`HandSpec`) and the indices of a hand inside a Newton builder (`HandInstance`).
 
 A `HandSpec` is what `load_hand` reads from the ``dexmani`` customData of a hand USD plus the joint limits
-authored on its UsdPhysics joints. Conventions (DESIGN.md): finger slots 0 thumb, 1 index, 2 middle, 3 ring,
-4 little (``None`` = empty slot); the wrist frame has +x toward the middle-finger base and +z the palm normal
-out of the palm; angles in rad, gains in N·m/rad and N·m·s/rad.
+authored on its UsdPhysics joints. Conventions (docs/architecture.md): finger slots 0 thumb, 1 index, 2
+middle, 3 ring, 4 little (``None`` = empty slot); the wrist frame has +x toward the middle-finger base and +z
+the palm normal out of the palm; angles in rad, gains in N·m/rad and N·m·s/rad.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ class HandSpec:
     mimic: dict[str, tuple[str, float, float]] = field(default_factory=dict, compare=False, hash=False)
     """Follower joint -> (leader joint, offset rad, multiplier): coupled joints, not driven by actions."""
     limit_ke: tuple[float, ...] | None = None
-    """Joint-limit stiffness [N·m/rad] per joint; None (a USD written before session J): Newton's default."""
+    """Joint-limit stiffness [N·m/rad] per joint; None (a USD without limit gains): Newton's default."""
     limit_kd: tuple[float, ...] | None = None
     """Joint-limit damping [N·m·s/rad] per joint; None: Newton's default."""
 

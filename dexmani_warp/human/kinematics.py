@@ -1,13 +1,13 @@
 """Human hand kinematics from 21 keypoints: wrist frame, joint angles, fingertip Jacobians, and the FK model.
 
-Wrist frame (DESIGN.md): origin = wrist keypoint, +x toward the middle-finger MCP, +z palm normal out of the
-palm, +y = z × x (right hand: thumb on -y). Each digit is a serial chain in its base frame (x_b rest
-direction, z_b the side it flexes toward, y_b = z_b × x_b): joint 1 abducts about -z_b at the base (positive =
-toward the thumb), joints 2-4 flex about k = u × z_b (positive = curl toward z_b), u the abducted rest
-direction. Fingers: base = MCP keypoint, x_b = MCP direction projected on the palm plane, z_b = +z. Thumb:
-base = CMC keypoint, constant base frame ``THUMB_BASE`` (its axial roll is not observable from points, so the
-model fixes it). Angles follow the human action order of docs/architecture.md: thumb (CMC flex, CMC abd, MCP,
-IP), then index, middle, ring, little (MCP flex, MCP abd, PIP, DIP) -> 20 values, radians.
+Wrist frame (docs/architecture.md): origin = wrist keypoint, +x toward the middle-finger MCP, +z palm normal
+out of the palm, +y = z × x (right hand: thumb on -y). Each digit is a serial chain in its base frame (x_b
+rest direction, z_b the side it flexes toward, y_b = z_b × x_b): joint 1 abducts about -z_b at the base
+(positive = toward the thumb), joints 2-4 flex about k = u × z_b (positive = curl toward z_b), u the abducted
+rest direction. Fingers: base = MCP keypoint, x_b = MCP direction projected on the palm plane, z_b = +z.
+Thumb: base = CMC keypoint, constant base frame ``THUMB_BASE`` (its axial roll is not observable from points,
+so the model fixes it). Angles follow the human action order of docs/architecture.md: thumb (CMC flex, CMC
+abd, MCP, IP), then index, middle, ring, little (MCP flex, MCP abd, PIP, DIP) -> 20 values, radians.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ JOINT_NAMES = tuple(
     for j in js
 )
 _LIM_DEG = np.array(
-    # per digit: (flex lo, hi), (abd lo, hi), (j3 lo, hi), (j4 lo, hi); Sancho-Bru model (notes/human-hand.md)
+    # per digit: (flex lo, hi), (abd lo, hi), (j3 lo, hi), (j4 lo, hi); Sancho-Bru et al.'s hand model
     [
         [(-25, 35), (-30, 60), (-10, 80), (-15, 80)],
         [(0, 90), (-15, 42), (0, 100), (-10, 90)],

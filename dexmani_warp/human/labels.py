@@ -28,7 +28,7 @@ LABELS_VERSION = 1
 
 @dataclass(frozen=True)
 class LabelConfig:
-    """Label settings (DESIGN.md defaults)."""
+    """Label settings (the defaults of docs/architecture.md, "Numerical defaults")."""
 
     eps_m: float = 1e-3
     lambda_g: float = 1e-4

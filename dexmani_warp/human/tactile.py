@@ -1,6 +1,6 @@
 """Juqiao 256-slot right-glove layout and the per-recording fingertip contact rule (paper supplement §1).
 
-Layout facts (JQGY-YL-11/-31 V1.1 spec, via notes/human-hand.md): 16x16 = 256 slots, 162 active. Each digit
+Layout facts (the glove's JQGY-YL-11/-31 V1.1 specification): 16x16 = 256 slots, 162 active. Each digit
 has 12 pressure taxels in 4 rows x 3 columns, row 0 at the fingertip; the palm has 72; each digit one bend
 sensor. The fingertip region S_i used for contact is rows 0-1 (6 taxels). Slots here are 0-based (spec id -
 1). Contact: f_i,t = sum of S_i, tau_r = 0.15 * P95 over all (i, t) of the recording, c_i,t = f_i,t > tau_r;

@@ -49,20 +49,24 @@ class PriorConfig:
 
     variant: str = "dexmani"
     # --- inputs
-    image_size: int = 64  # S, pixels (square RGB frames)
-    patch: int = 16  # P, pixels
-    history: int = 8  # H frames, oldest first
-    delta: int = 4  # Delta frames for v+ = (m_{t+Delta} - m_t)/|.|
+    # S, pixels (square RGB frames): the robot camera's size; with patch 16 that is 168 tokens for 8 frames
+    # (1608 at the paper's 224), so encoding 8192 envs stays within tens of ms (docs/prior.md)
+    image_size: int = 64
+    patch: int = 16  # P, pixels (the paper preset's too)
+    history: int = 8  # H frames, oldest first (docs/architecture.md, "Numerical defaults")
+    delta: int = 4  # Delta frames for v+ = (m_{t+Delta} - m_t)/|.| (docs/architecture.md)
     horizon: int = 4  # future descriptors predicted by L_pred
     stride: int = 4  # frames between predicted future descriptors
     # --- encoder F_eta
-    dim: int = 192  # fusion / encoder embedding dim d = d_en
+    # fusion / encoder embedding dim d = d_en; 192 x 3 layers is sized for a pretraining of ~15 minutes on one
+    # GPU (the paper preset: 384 x 6)
+    dim: int = 192
     depth: int = 3
     heads: int = 4  # even: torch's fused inference path skips odd head counts
     mlp_ratio: float = 4.0
     dropout: float = 0.0
     # --- MAE decoder (discarded after pretraining)
-    decoder_dim: int = 96
+    decoder_dim: int = 96  # a light decoder: it only has to reconstruct, and is dropped from the export
     decoder_depth: int = 2
     decoder_heads: int = 4
     mask_image: float = 0.75  # gamma_v
@@ -71,14 +75,14 @@ class PriorConfig:
     # --- energy / heads
     context_hidden: int = 256
     energy_hidden: int = 256
-    num_negatives: int = 8  # K
+    num_negatives: int = 8  # K (docs/architecture.md, "Numerical defaults")
     negatives: NegativeMix = field(default_factory=NegativeMix)
-    tau: float = 0.1
+    tau: float = 0.1  # InfoNCE temperature (docs/architecture.md, "Numerical defaults")
     weights: LossWeights = field(default_factory=LossWeights)
     # --- optimisation
     epochs: int = 100  # paper: 400 (the default preset is also capped by --max-minutes)
-    batch_size: int = 1024
-    lr: float = 1.5e-4
+    batch_size: int = 1024  # the global batch (split over torchrun ranks); the paper preset's too
+    lr: float = 1.5e-4  # the paper preset's too
     weight_decay: float = 0.05
     warmup_epochs: float = 3.0
     grad_clip: float = 1.0

@@ -37,13 +37,15 @@ class GuidanceConfig:
     """Hyper-parameters of the guidance (normalised action units unless stated)."""
 
     num_candidates: int = 8  # K perturbed candidates; a0 itself is candidate 0 (paper: 8, nine in all)
-    sigma_a: float = 0.1  # std of the candidate perturbation xi (10 % of the half action range)
-    b_max: float = 0.1  # |b| clip per action dimension
+    # std of the candidate perturbation xi: 10 % of the half action range keeps the candidates local, a
+    # one-step hint (the paper gives no value)
+    sigma_a: float = 0.1
+    b_max: float = 0.1  # |b| clip per action dimension: no further than a typical candidate step
     mode: str = "energy"  # one of MODES
     descriptor: str = "manipulability"  # or "human_action" (VTA-E: retargeted 20-d human joint angles)
     min_contacts: int = 2  # b = 0 when fewer fingers touch (M_omega degenerate)
-    eps_m: float = 1e-3
-    lambda_g: float = 1e-4
+    eps_m: float = 1e-3  # as the env's m_t and the human labels (docs/architecture.md, "Numerical defaults")
+    lambda_g: float = 1e-4  # as the env's m_t and the human labels
     stationary: float = 1e-4  # |m(a) - m_t| (or |h(a) - h(q)|) below this: candidate invalid
     seed: int = 0  # the guidance draws from its own generator, so the mode never shifts the policy's RNG
 

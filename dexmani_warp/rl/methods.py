@@ -33,12 +33,16 @@ class MethodConfig:
     ppo: PPOCfg = field(
         default_factory=lambda: ppo_preset("paper")
     )  # rl/ppo.py presets: paper | throughput | cpu
-    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)
-    lam_r: float = 0.5  # lambda_R: executed a = clip(a0 + lam_r * Δa)
-    res_init_std: float = 0.3  # initial std of Δa (the residual mean starts at 0)
+    guidance: GuidanceConfig = field(default_factory=GuidanceConfig)  # energy guidance, DexMani's
+    # lambda_R: executed a = clip(a0 + lam_r * Δa); the residual may correct half the action range
+    lam_r: float = 0.5
+    # initial std of Δa (the residual mean starts at 0): smaller than the base's 0.8, so the residual explores
+    # around a0 rather than replacing it
+    res_init_std: float = 0.3
     camera: object | None = None  # vision.CameraConfig; None = defaults at the prior's image size
-    encode_every: int = 1  # control steps between encoder passes (WrapperConfig.encode_every)
-    run_name: str = ""
+    # control steps between encoder passes (WrapperConfig.encode_every); 1 = every step, as in the paper
+    encode_every: int = 1
+    run_name: str = ""  # rsl_rl's run name
 
 
 def _check_prior(name: str, prior) -> None:

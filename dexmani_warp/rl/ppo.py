@@ -16,23 +16,25 @@ from dataclasses import dataclass, field
 class PPOCfg:
     """PPO hyperparameters (names follow rsl_rl) plus the env count the preset is meant for."""
 
-    num_envs: int = 200
-    num_steps_per_env: int = 32
-    num_learning_epochs: int = 10
-    num_mini_batches: int = 4
-    learning_rate: float = 3e-4
-    schedule: str = "adaptive"
-    desired_kl: float = 0.016
-    clip_param: float = 0.2
-    gamma: float = 0.96
-    lam: float = 0.95
-    entropy_coef: float = 0.0
-    value_loss_coef: float = 1.0
-    max_grad_norm: float = 1.0
-    init_std: float = 0.8
-    actor_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])
-    critic_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])
-    activation: str = "elu"
+    num_envs: int = 200  # the paper preset is the supplement's PPO table (§3), field by field
+    num_steps_per_env: int = 32  # supplement §3
+    num_learning_epochs: int = 10  # supplement §3
+    num_mini_batches: int = 4  # supplement §3
+    learning_rate: float = 3e-4  # supplement §3
+    schedule: str = "adaptive"  # supplement §3: the learning rate follows the KL to desired_kl
+    desired_kl: float = 0.016  # supplement §3
+    clip_param: float = 0.2  # supplement §3
+    gamma: float = 0.96  # supplement §3
+    lam: float = 0.95  # supplement §3 (GAE lambda)
+    entropy_coef: float = 0.0  # supplement §3: no entropy bonus
+    value_loss_coef: float = 1.0  # rsl_rl's default (the supplement gives none)
+    max_grad_norm: float = 1.0  # rsl_rl's default (the supplement gives none)
+    init_std: float = 0.8  # supplement §3: initial action std, on actions normalised to [-1, 1]
+    actor_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])  # supplement §3
+    critic_hidden: list[int] = field(default_factory=lambda: [1024, 1024, 512])  # supplement §3
+    activation: str = "elu"  # supplement §3
+    # running mean / std of the inputs: joint angles, velocities, fingertip positions, forces and m_t differ
+    # in scale and unit
     obs_normalization: bool = True
     save_interval: int = 50  # iterations between checkpoints
     # rsl_rl's NaN check of every observation group, rewards and dones: a host sync per group and step. Off:

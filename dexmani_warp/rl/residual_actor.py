@@ -1,4 +1,4 @@
-"""Residual actor for rsl-rl-lib 5.5.1 PPO (paper §3.4, notes/rsl_rl-5.5.md §2).
+"""Residual actor for rsl-rl-lib 5.5.1 PPO (paper §3.4; rsl_rl's actor and storage interfaces).
 
 PPO's action is the latent ``u = [a0, Δa, b]`` (3A dims):
 

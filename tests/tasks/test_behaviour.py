@@ -198,8 +198,8 @@ def test_fixed_bases_are_filtered_from_the_table_without_changing_the_physics():
 def test_contact_gap_changes_the_work_not_the_physics():
     """Collision every substep: a contact found at a positive distance never becomes a constraint row
     (MuJoCo's margin is 0, the solver reads the distance at the poses it was found at), so the default gap
-    of 0.01 mm steps exactly as 0.1 mm (session I), 1 mm (session H) and 5 mm (before) with fewer
-    narrow-phase pairs (docs/tasks.md "Contact gap 0.01 mm")."""
+    of 0.01 mm steps exactly as 0.1 mm, 1 mm and 5 mm with fewer narrow-phase pairs (docs/tasks.md, "Why
+    these settings")."""
     from dexmani_warp.tasks import SimCfg, make_env
 
     gaps = (0.005, 0.001, 1e-4, 1e-5)
@@ -233,12 +233,12 @@ def test_solver_settings_reach_mujoco_warp(env_factory):
     assert float(opt.ls_tolerance.numpy()[0]) == pytest.approx(0.05)
     default = env_factory("cap").solver.mjw_model.opt
     assert default.graph_conditional
-    assert float(default.tolerance.numpy()[0]) == pytest.approx(1e-4)  # session K (1e-6 before)
+    assert float(default.tolerance.numpy()[0]) == pytest.approx(1e-4)  # SimCfg's, not MuJoCo-Warp's 1e-6
 
 
 def test_buffer_capacities_change_the_work_not_the_physics():
     """``njmax`` and ``nconmax`` are capacities: while no world needs more rows or contacts than they hold,
-    smaller buffers (session K's 180 / 32) step exactly as larger ones (200 / 64 before)."""
+    the defaults' 180 / 32 step exactly as larger buffers (200 / 64)."""
     from dexmani_warp.tasks import SimCfg, make_env
 
     sims = (SimCfg(njmax=200, nconmax=64), SimCfg())
@@ -302,7 +302,7 @@ def test_constraint_row_overflow_is_counted():
 def test_shadow_open_hand_rests_on_its_joint_limits(stiff, monkeypatch):
     """Actions of -1 put every target on a lower limit. With Newton's limit gains (1e4 N·m/rad, 10 N·m·s/rad)
     the Shadow's J4 joints bounce there at 0.1-0.3 rad/s; the metadata's 1e3 / 3 hold them (docs/tasks.md
-    "The Shadow chatter and its cause")."""
+    "Why the Shadow hand has its own joint-limit gains and default pose")."""
     import dataclasses
 
     from dexmani_warp.tasks import make_env
