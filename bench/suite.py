@@ -9,11 +9,11 @@
     python bench/suite.py throughput --sim njmax=200 tolerance=1e-6      # the same steps on other settings
     python bench/suite.py throughput --device cpu --tiny                 # a CPU smoke run (seconds)
 
-Needs only the project installed and this checkout (the steps run bench/*.py and train/run.py from it, each
-in its own process, on ``--device``). Every step writes ``<out>/<step>/result.json`` (schema:
-bench/results.py) atomically as it finishes, with its log beside it when that is small; a step whose
-result.json exists is skipped, so rerunning the same command after an interruption resumes (``--force``
-reruns). Training steps resume their run folder (``--work``). ``--out`` defaults to
+Needs only the project installed and this checkout (the steps run bench/*.py and train/run.py from it, each in
+its own process, on ``--device``). Every step writes ``<out>/<step>/result.json`` (schema: bench/results.py)
+atomically as it finishes, with its log beside it when that is small; a step whose result.json exists is
+skipped, so rerunning the same command after an interruption resumes (``--force`` reruns; on another day pass
+the same ``--out``). Training steps resume their run folder (``--work``). ``--out`` defaults to
 ``results/<date>_<gpu>_<preset>`` in this checkout; ``python bench/report_benchmarks.py`` then regenerates
 docs/benchmarks.md and the README's status table from results/.
 """
@@ -27,6 +27,7 @@ import json
 import re
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -639,6 +640,10 @@ def run_step(step: Step, folder: Path, a, env: dict, timeout: float | None) -> b
         text=True,
         bufsize=1,
     ) as proc:
+        # a step that hangs without printing is killed too (the watchdog does not wait for a line)
+        watchdog = threading.Timer(timeout, proc.kill) if timeout else None
+        if watchdog:
+            watchdog.start()
         try:
             for line in proc.stdout:
                 if NOISE.match(line):
@@ -646,12 +651,12 @@ def run_step(step: Step, folder: Path, a, env: dict, timeout: float | None) -> b
                 log.append(line)
                 if a.verbose or line.startswith(("|", "device", "  ")):
                     print(f"  {line}", end="", flush=True)
-                if timeout and time.perf_counter() - t0 > timeout:
-                    proc.kill()
-                    log.append(f"[suite] killed after {timeout:.0f} s (--step-timeout)\n")
-                    break
         finally:
             proc.wait()
+            if watchdog:
+                watchdog.cancel()
+    if timeout and time.perf_counter() - t0 >= timeout:
+        log.append(f"[suite] killed after {timeout:.0f} s (--step-timeout)\n")
     text = "".join(log)
     seconds = time.perf_counter() - t0
     keep = (

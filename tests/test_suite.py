@@ -65,24 +65,19 @@ def test_bad_input_stops_before_any_step(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
-def test_a_failing_step_is_reported_and_the_rest_still_run(tmp_path, monkeypatch):
-    steps = SUITE.steps_of(
-        "throughput", argparse.Namespace(tiny=True, device="cpu", sim=[], work=str(tmp_path))
-    )
+def test_a_failing_or_hanging_step_is_reported_and_writes_no_result(tmp_path, monkeypatch):
     broken = SUITE.Step(
-        "broken",
-        "sim_throughput",
-        "a script that fails",
-        ["-c", "raise SystemExit(3)"],
-        SUITE.parse_throughput,
+        "broken", "sim_throughput", "fails", ["-c", "raise SystemExit(3)"], SUITE.parse_throughput
     )
-    monkeypatch.setattr(SUITE, "steps_of", lambda preset, a: [broken])
-    assert SUITE.main(["throughput", "--device", "cpu", "--tiny", "--out", str(tmp_path / "r")]) == 1
-    assert (
-        not (tmp_path / "r" / "broken" / "result.json").exists()
-        and (tmp_path / "r" / "broken" / "log.txt").exists()
+    silent = SUITE.Step(
+        "silent", "sim_throughput", "hangs", ["-c", "import time; time.sleep(60)"], SUITE.parse_throughput
     )
-    assert steps[0].name == "leap_cap"
+    monkeypatch.setattr(SUITE, "steps_of", lambda preset, a: [broken, silent])
+    out = tmp_path / "r"
+    args = ["throughput", "--device", "cpu", "--tiny", "--out", str(out), "--step-timeout", "2"]
+    assert SUITE.main(args) == 1  # both ran (the second after the first failed), neither wrote a result
+    assert not (out / "broken" / "result.json").exists() and not (out / "silent" / "result.json").exists()
+    assert "killed after 2 s" in (out / "silent" / "log.txt").read_text()  # a silent hang is killed too
 
 
 GUIDANCE_OUT = """device: NVIDIA H100 80GB HBM3  torch 2.11.0+cu130
