@@ -1,6 +1,6 @@
 """Where the GPU time of a control step goes, from a Chrome trace of ``bench/sim_profile.py --trace``.
 
-    python bench/trace_summary.py docs/results/h100_2026-12-13_g/trace_defaults.json.gz
+    python bench/trace_summary.py trace.json.gz     # written by python bench/sim_profile.py --trace
     python bench/trace_summary.py trace.json --steps 3 --top 12
 
 Sums the GPU kernels, memsets and copies of the trace (``--steps`` env.steps, 3 in ``sim_profile``) into
