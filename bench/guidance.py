@@ -20,6 +20,7 @@ time). Parts:
   encoder milliseconds per control step.
 
 ``--json`` writes every figure with the device and library versions (atomic write).
+Target (docs/architecture.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
 """
 
 from __future__ import annotations
