@@ -151,4 +151,8 @@ def main(argv=None) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+
+    from dexmani_warp.cli import run_main
+
+    sys.exit(run_main(main))

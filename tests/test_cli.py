@@ -57,7 +57,7 @@ def test_usd_errors_become_their_messages():
 
 
 #: commands whose owners switch them to run_main separately (remove an entry once it is switched)
-PENDING = {"bench/guidance.py", "tasks/static_load.py"}
+PENDING: set[str] = set()
 
 
 def test_every_command_reports_errors_through_run_main():
