@@ -81,14 +81,19 @@ def _mean_sem(xs) -> dict:
 
 
 def load_policy(checkpoint: str, env, device: str):
-    """Mean action of a PPO checkpoint (``train/run.py``'s checkpoint.pt) on ``env``'s observations."""
+    """Mean action of a PPO checkpoint (``train/run.py``'s checkpoint.pt) on ``env``'s observations (its
+    actor only: the probe's env may give the critic other inputs than training did)."""
     from rsl_rl.runners import OnPolicyRunner
 
-    from dexmani_warp.rl.ppo import ppo_preset
+    from dexmani_warp.rl.build import checkpoint_build_cfg
+    from dexmani_warp.rl.runner import read_checkpoint
 
-    runner = OnPolicyRunner(env, ppo_preset("throughput").to_runner_cfg(run_name="probe"), log_dir=None,
-                            device=device)  # fmt: skip
-    runner.load(checkpoint, map_location=device)
+    ckpt = read_checkpoint(checkpoint)
+    cfg = checkpoint_build_cfg(checkpoint, ckpt.get("infos") or {}, device=device)
+    if cfg.method != "ppo":
+        raise ValueError(f"--checkpoint {checkpoint}: a {cfg.method} checkpoint (the probe takes PPO states)")
+    runner = OnPolicyRunner(env, cfg.ppo().to_runner_cfg(run_name="probe"), log_dir=None, device=device)
+    runner.alg.load(ckpt, {"actor": True}, True)
     return runner.get_inference_policy(device=device)
 
 
@@ -105,8 +110,11 @@ def probe(args) -> dict:
     gcfg = GuidanceConfig(seed=args.seed)
     C = gcfg.num_candidates + 1
     S, N = args.states, args.states * C
-    obs_cfg = ObsCfg(tactile_model=args.tactile_model)
-    env = make_env(args.task, args.hand, N, device, seed=args.seed, obs=obs_cfg)
+    from dexmani_warp.tasks.cfg import task_overrides
+
+    kw = task_overrides([], args.protocol)
+    kw["obs"] = ObsCfg(**{**vars(kw.get("obs", ObsCfg())), "tactile_model": args.tactile_model})
+    env = make_env(args.task, args.hand, N, device, seed=args.seed, **kw)
     prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
     wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=gcfg))
     guid: Guidance = runner_cfg["actor"]["guidance"]
@@ -200,6 +208,7 @@ def main(argv=None) -> int:
     ap.add_argument("--hand", default="leap")
     ap.add_argument("--prior", default=None, help="frozen dexmani prior (default: the shipped one)")
     ap.add_argument("--tactile-model", default="proportional", choices=("proportional", "literal"))
+    ap.add_argument("--protocol", default="default", help="task protocol of the probe's env (tasks.cfg)")
     ap.add_argument("--states", type=int, default=512, help="states probed (x 9 worlds)")
     ap.add_argument("--warmup", type=int, default=60, help="control steps before the probe")
     ap.add_argument("--k-steps", type=int, default=2, help="control steps each candidate is held")
