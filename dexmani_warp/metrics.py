@@ -9,6 +9,8 @@
 
 Signals (our choice, also used by the evaluation code): object angular speed about d for the robot rollouts
 and fingertip speed in the wrist frame for human data, sampled at the control / recording rate.
+``rotation_smoothness`` is the per-episode pair (LDLJ, SPARC) of ``train/evaluate.py``; ``tci`` also takes
+torch tensors (batched, on their device) for the per-step TCI of a rollout (protocol: docs/evaluation.md).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import torch
 from monalysa.quality.smoothness import log_dimensionless_jerk
 from monalysa.quality.smoothness import sparc as _sparc
 
-__all__ = ["sparc", "ldlj", "speed", "transmission_ratios", "tci", "chiu_index"]
+__all__ = ["sparc", "ldlj", "speed", "rotation_smoothness", "transmission_ratios", "tci", "chiu_index"]
 
 
 def _as_np(x, name: str) -> np.ndarray:
@@ -67,6 +69,21 @@ def ldlj(velocity, fs: float) -> float:
     return float(log_dimensionless_jerk(v, _check_fs(fs), data_type="vel"))
 
 
+def rotation_smoothness(omega, fs: float) -> tuple[float, float]:
+    """(LDLJ, SPARC) of one episode's angular velocity about the task axis ``omega`` [T] rad/s at fs Hz.
+
+    LDLJ of the signed velocity profile, SPARC of the speed |omega|. Both are NaN where they are undefined:
+    fewer than 4 samples or no motion at all (an episode in which the object never turned).
+    """
+    w = _as_np(omega, "omega")
+    if w.ndim != 1:
+        raise ValueError(f"omega: expected a 1-D profile [T], got {list(w.shape)}")
+    _check_fs(fs)
+    if w.size < 4 or not np.abs(w).max() > 0:
+        return float("nan"), float("nan")
+    return ldlj(w, fs), sparc(np.abs(w), fs)
+
+
 def _spd(M, name="M") -> np.ndarray:
     A = _as_np(M, name)
     if A.shape[-2:] != (3, 3):
@@ -95,8 +112,16 @@ def transmission_ratios(M, d) -> tuple[np.ndarray, np.ndarray]:
     return alpha, beta
 
 
-def tci(M, d=(0.0, 0.0, 1.0)) -> np.ndarray:
-    """Task compatibility index in (0, 1] for M_w [...,3,3] and task axis d: alpha_d^2 / lambda_max(M)."""
+def tci(M, d=(0.0, 0.0, 1.0)):
+    """Task compatibility index in (0, 1] for M_w [...,3,3] and task axis d [3] or [...,3]: alpha_d^2 /
+    lambda_max(M). numpy in, numpy out; torch tensors in (same device), a float32 tensor [...] out, computed
+    in float64 without validation (hot loop: M from ``contact_manipulability`` is SPD by construction)."""
+    if isinstance(M, torch.Tensor):
+        A = 0.5 * (M + M.transpose(-1, -2)).double()
+        u = torch.as_tensor(d, device=A.device).double().expand(*A.shape[:-2], 3)
+        u = u / u.norm(dim=-1, keepdim=True)
+        alpha2 = 1.0 / (u * torch.linalg.solve(A, u[..., None])[..., 0]).sum(-1)
+        return (alpha2 / torch.linalg.eigvalsh(A)[..., -1]).float()
     A = _spd(M)
     alpha, _ = transmission_ratios(A, d)
     return alpha**2 / np.linalg.eigvalsh(A)[..., -1]

@@ -72,3 +72,71 @@ def test_bad_inputs():
         metrics.tci(np.diag([1.0, 1.0, -1.0]))
     with pytest.raises(ValueError, match=r"\[...,3,3\]"):
         metrics.tci(np.eye(2))
+
+
+def _min_jerk_rotation(duration: float, fs: float, angle: float = 2 * np.pi):
+    """Minimum-jerk turn by ``angle`` rad: theta = angle (10 s^3 - 15 s^4 + 6 s^5), s = t / duration.
+    -> (t [T] s, omega [T] rad/s)."""
+    t = np.arange(0.0, duration, 1.0 / fs)
+    s = t / duration
+    return t, angle / duration * (30 * s**2 - 60 * s**3 + 30 * s**4)
+
+
+def test_rotation_smoothness_minimum_jerk_and_tremor():
+    # analytic LDLJ of a minimum-jerk profile: -ln(720 / 1.875^2) (int f'''^2 = 720, peak f' = 1.875)
+    _, w = _min_jerk_rotation(5.0, 1000.0)
+    assert metrics.rotation_smoothness(w, 1000.0)[0] == pytest.approx(-np.log(720 / 1.875**2), abs=5e-3)
+    t, w = _min_jerk_rotation(5.0, 20.0)  # the control rate of the tasks
+    smooth = metrics.rotation_smoothness(w, 20.0)
+    assert np.trapezoid(w, t) == pytest.approx(2 * np.pi, rel=1e-3)  # the same turn ...
+    prev = smooth
+    for amp in (0.2, 0.5, 0.8):  # ... with a growing 3 Hz tremor: both metrics strictly worse
+        cur = metrics.rotation_smoothness(w * (1 + amp * np.sin(2 * np.pi * 3 * t)), 20.0)
+        assert cur[0] < prev[0] and cur[1] < prev[1], (amp, cur, prev)
+        prev = cur
+    rng = np.random.default_rng(0)
+    noisy = metrics.rotation_smoothness(w + 0.3 * rng.standard_normal(w.size), 20.0)
+    assert noisy[0] < smooth[0] - 5  # LDLJ sees white noise; SPARC's 5 % amplitude threshold mostly does not
+    # a turn in stick-slip bursts: far lower SPARC than one smooth turn
+    bursts = np.clip(np.sin(2 * np.pi * 0.8 * t), 0, None) ** 2 * 2.5
+    assert metrics.rotation_smoothness(bursts, 20.0)[1] < smooth[1] - 3
+    # undefined: no motion, too short
+    assert np.isnan(metrics.rotation_smoothness(np.zeros(30), 20.0)).all()
+    assert np.isnan(metrics.rotation_smoothness(w[:3], 20.0)).all()
+    with pytest.raises(ValueError, match="1-D"):
+        metrics.rotation_smoothness(np.ones((4, 2)), 20.0)
+
+
+def _tri_grasp(axis: np.ndarray):
+    """Three fingertips on a 3 cm circle about the wrist z axis, joint i moving fingertip i as a rigid
+    rotation about ``axis`` would (J_i = axis x r_i). -> (p [1,5,3], J [1,5,3,3], active [1,5])."""
+    ang = np.array([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
+    r = np.stack([0.03 * np.cos(ang), 0.03 * np.sin(ang), np.zeros(3)], 1)
+    p, J = np.zeros((1, 5, 3)), np.zeros((1, 5, 3, 3))
+    p[0, :3] = r + [0.0, 0.0, 0.1]
+    for i in range(3):
+        J[0, i, :, i] = np.cross(axis, r[i])
+    active = np.zeros((1, 5), bool)
+    active[0, :3] = True
+    return (torch.tensor(x, dtype=torch.float32) for x in (p, J)), torch.tensor(active)
+
+
+def test_tci_of_a_grasp_rotating_about_the_task_axis_or_tilted():
+    from dexmani_warp.manipulability import contact_manipulability
+
+    d = np.array([0.0, 0.0, 1.0])
+    values = []
+    for tilt in (0.0, 0.3, 0.6, 0.9, 1.2):
+        (p, J), active = _tri_grasp(np.array([np.sin(tilt), 0.0, np.cos(tilt)]))
+        M, _ = contact_manipulability(p, J, active)
+        t = metrics.tci(M, torch.tensor(d))  # torch path (what the evaluation uses per step)
+        assert isinstance(t, torch.Tensor) and t.shape == (1,)
+        assert float(t[0]) == pytest.approx(float(metrics.tci(M.numpy(), d)[0]), rel=1e-5)  # = numpy path
+        values.append(float(t[0]))
+    assert values[0] == pytest.approx(1.0, abs=1e-4)  # pure rotation about the task axis
+    assert all(a > b for a, b in zip(values, values[1:])), values  # the more tilted, the lower
+    assert values[-1] < 0.1
+    # batched torch input with per-row axes
+    A = torch.tensor(np.diag([4.0, 1.0, 0.25]))[None].repeat(2, 1, 1)
+    axes = torch.tensor([[0.0, 0.0, 1.0], [2.0, 0.0, 0.0]])
+    np.testing.assert_allclose(metrics.tci(A, axes).numpy(), [0.25 / 4.0, 1.0], rtol=1e-6)
