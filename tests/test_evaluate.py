@@ -1,6 +1,7 @@
 """train/evaluate.py: exact episodes per object, unbiased quotas, statistics, a tiny checkpoint's JSON."""
 
 import importlib.util
+import itertools
 import json
 import math
 import os
@@ -52,6 +53,15 @@ def test_world_quotas_share_exactly():
         assert int(q[torch.tensor([0, 0, 0, 1, 1, 2]) == k].sum()) == 4, (k, n)
     with pytest.raises(ValueError, match="no world holds it"):
         ev.world_quotas(torch.tensor([0, 0]), 2, 3)
+    # the fewest worlds with the smallest largest quota: 1000 x 10 caps on 4096 worlds is quota 3 either way
+    assert ev.world_count(1000, 10, 4096) == 3340 and ev.world_count(1000, 4, 4096) == 4000
+    for E, k, n in itertools.product((1, 2, 7, 1000), (1, 2, 3, 10), (3, 4, 100, 1000)):
+        if k > n:  # evaluate_run splits such a split into object groups first
+            with pytest.raises(ValueError, match="world_count"):
+                ev.world_count(E, k, n)
+            continue
+        w = ev.world_count(E, k, n)
+        assert k <= w <= min(n, E * k) and w % k == 0, (E, k, n, w)
 
 
 class _CoinEnv:

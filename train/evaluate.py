@@ -612,21 +612,17 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
     groups = {s: _groups(objects[s], num_envs) for s in cfg.splits}
     modes = ["mean", "sample"] if cfg.policy == "both" else [cfg.policy]
     seeds = [cfg.seed_base + i for i in range(cfg.seeds)]
-    # worlds per env: at most num_envs, never more than the episodes the group needs (>= one per object)
-    worlds = {(s, gi): min(num_envs, E * len(g)) for s in cfg.splits for gi, g in enumerate(groups[s])}
+    worlds = {(s, gi): world_count(E, len(g), num_envs) for s in cfg.splits for gi, g in enumerate(groups[s])}
     total = (
-        sum(
-            -(-E // (worlds[(s, gi)] // len(g))) * episode_length
-            for s in cfg.splits
-            for gi, g in enumerate(groups[s])
-        )
-        * len(seeds)
+        len(seeds)
         * len(modes)
-    )
+        * episode_length
+        * sum(-(-E // (worlds[(s, gi)] // len(g))) for s in cfg.splits for gi, g in enumerate(groups[s]))
+    )  # control steps at most: the largest world quota x the episode length, per env
     bar = tqdm(total=total, desc=f"eval {run_dir.name}", unit="step", disable=not cfg.progress)
     results: dict = {}
     counts: dict = {}
-    probe = None
+    landscape = None
     for mode in modes:
         results[mode] = {}
         for split in cfg.splits:
@@ -644,7 +640,8 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
                     torch.manual_seed(env_seed)  # sampled actions
                     if asm.guidance is not None:  # the guidance's candidate noise
                         asm.guidance.generator = torch.Generator(device=device).manual_seed(env_seed)
-                    if probe is None and cfg.landscape and mode == modes[0] and _has_landscape(asm):
+                    # the landscape: in the first policy's rollouts, until a state with guidance turns up
+                    if landscape is None and cfg.landscape and mode == modes[0] and _has_landscape(asm):
                         meta = {"split": split, "seed": seed, "policy": mode}
                         meta.update(
                             objects=list(env.scene.object_names), world_object=env.world_object.tolist()
@@ -657,12 +654,13 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
                             env_seed,
                             meta,
                         )
-                        use_probe = probe
                     else:
-                        use_probe = None
+                        probe = None
                     ep, cnt = rollout(
-                        env, step_env, asm.act(mode), E, quality=cfg.quality, probe=use_probe, bar=bar
+                        env, step_env, asm.act(mode), E, quality=cfg.quality, probe=probe, bar=bar
                     )
+                    if probe is not None:
+                        landscape = probe.result
                     eps += ep
                     key = f"{mode}/{split}/{seed}/{gi}"
                     counts[key] = cnt
@@ -698,7 +696,7 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
         "settings": settings,
         "provenance": provenance(device),
         "results": results,
-        "landscape": probe.result if probe is not None else None,
+        "landscape": landscape,
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out, _jsonable(report), indent=1)
@@ -709,6 +707,18 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
 def _has_landscape(asm: TrainingAssembly) -> bool:
     g = asm.guidance
     return g is not None and g.cfg.descriptor == "manipulability" and g.prior is not None
+
+
+def world_count(episodes: int, objects: int, num_envs: int) -> int:
+    """Worlds of an env holding ``objects`` objects: the fewest that keep the largest per-world quota as small
+    as ``num_envs`` worlds would (q = ceil(episodes x objects / num_envs) episodes per world at most), e.g.
+    1000 episodes x 10 caps on 4096 worlds: q = 3, so 10 x 334 = 3340 worlds; never more than the episodes."""
+    if not 1 <= objects <= num_envs:
+        raise ValueError(f"world_count: {objects} objects do not fit {num_envs} worlds (one each at least)")
+    q = -(-episodes * objects // num_envs)
+    while objects * -(-episodes // q) > num_envs:  # rounding up per object can pass num_envs: one more each
+        q += 1
+    return objects * -(-episodes // q)
 
 
 def _groups(names: list[str], num_envs: int) -> list[list[str]]:
