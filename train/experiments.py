@@ -272,7 +272,9 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--protocol", default="paper", help="run.py --protocol (default paper; '' leaves the flag out)"
     )
     p.add_argument("--priors", default=None, help="folder of frozen priors <variant>.pt (default: shipped)")
-    p.add_argument("--extra", default="", help="more run.py arguments, one quoted string, same for every run")
+    p.add_argument(
+        "--extra", default="", help="more run.py arguments for every run, one string (--extra='--flag')"
+    )
     p.add_argument("--device", default=None, help="passed to run.py and evaluate.py")
     p.add_argument("--results", default="results", help="results folder (runs under <results>/runs/)")
     p.add_argument("--parallel", type=int, default=1, help="runs at once (subprocesses on the same GPU)")
