@@ -67,9 +67,15 @@ def test_train_resume_evaluate(tmp_path):
     ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
     assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
 
-    assert run.main(base + ["--iterations", "1", "--resume", "--eval-envs", "2"]) == 0
+    argv = ["--iterations", "1", "--resume", "--eval-envs", "2", "--eval-episodes", "1", "--eval-seeds", "1"]
+    with pytest.raises(SystemExit, match="trained with protocol=default, this run asks for protocol=paper"):
+        run.main(base + argv + ["--protocol", "paper"])
+    assert run.main(base + argv) == 0
     curve = json.load(open(os.path.join(out, "curve.json")))
     assert [r["iteration"] for r in curve] == [1, 2, 3]
+    assert all(0.0 <= r["phantom_rate"] <= 0.01 for r in curve[2:])  # the default sensor model
+    protocol = json.load(open(os.path.join(out, "eval_1x1.json")))  # train/evaluate.py's, called at the end
+    assert protocol["run"]["protocol"] == "default" and protocol["settings"]["episodes_per_object"] == 1
     ev = json.load(open(os.path.join(out, "eval.json")))
     assert {"seen", "unseen"} <= set(ev) and ev["unseen"]["episodes"] == 2
     assert 0.0 <= ev["seen"]["success_rate"] <= 1.0

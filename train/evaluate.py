@@ -23,10 +23,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import functools
 import hashlib
 import importlib.metadata
-import importlib.util
 import math
 import os
 import platform
@@ -39,6 +37,8 @@ import numpy as np
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
+
+GUIDED = ("dexmani", "vta-e")  # residual methods: their guidance mode is part of the run
 
 ROOT = Path(__file__).resolve().parents[1]
 FORMAT = "dexmani_warp.eval/1"
@@ -97,22 +97,12 @@ class EvalConfig:
 
 
 # ---- training-side assembly: the one place that imports train/run.py ---------------------------------------
-@functools.cache
-def _run_module():
-    """train/run.py loaded as a module (it is a script, not a package member)."""
-    spec = importlib.util.spec_from_file_location("dexmani_train_run_for_eval", ROOT / "train" / "run.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 class TrainingAssembly:
-    """Rebuilds what train/run.py built for a checkpoint: method, prior, env settings, wrapper, runner.
+    """Rebuilds what train/run.py built for a checkpoint: method, prior, task settings, wrapper, runner.
 
-    Uses run.py's ``parse_args`` (defaults for keys an older checkpoint lacks), ``resolve_method``,
-    ``build_for_method`` and ``make_runner_class``. The env overrides mirror run.py's ``main`` (objects
-    root, ``--sim``, ``--episode-length``); when the builder module ``dexmani_warp.rl.build`` replaces these
-    functions, this class is the only thing to switch.
+    Everything comes from the checkpoint's recorded ``BuildCfg`` (``dexmani_warp.rl.build``): the same task
+    env settings (protocol, ``--env``, ``--sim``, objects root, episode length) as training, so the policy
+    is evaluated on the env it was trained for.
 
     Args:
         ckpt: checkpoint.pt written by train/run.py.
@@ -121,84 +111,61 @@ class TrainingAssembly:
     """
 
     def __init__(self, ckpt: Path, device: str, prior: str | None = None):
-        run = self.run = _run_module()
-        payload = torch.load(ckpt, map_location="cpu", weights_only=False, mmap=True)
-        infos = payload.get("infos") if isinstance(payload, dict) else None
-        if not isinstance(infos, dict) or "args" not in infos:
-            raise SystemExit(f"{ckpt}: not a train/run.py checkpoint (no 'infos' with the run's arguments)")
-        self.ckpt, self.device, self.infos = ckpt, device, infos
-        ns = run.parse_args([])
-        saved = dict(infos["args"])
-        vars(ns).update({k: v for k, v in saved.items() if k in vars(ns)})
-        self.saved_args = saved
-        ns.method = infos.get("method", "ppo")  # the method actually trained (after run.py's fallback)
-        ns.guidance = infos.get("guidance", "energy") if ns.method in run.GUIDED else None
-        ns.prior = None if ns.method == "ppo" else (prior or ns.prior)
+        from dexmani_warp.rl.build import checkpoint_build_cfg
+        from dexmani_warp.rl.runner import read_checkpoint
+
         try:
-            self.method, self.guidance_mode, self.prior_path = run.resolve_method(ns)
-        except SystemExit as err:
-            raise SystemExit(f"{ckpt}: {err} (pass --prior PATH if the prior moved)") from None
-        self.ns = ns
-        self.task, self.hand = ns.task, ns.hand
+            payload = read_checkpoint(ckpt)
+        except (ValueError, FileNotFoundError) as err:
+            raise SystemExit(f"{err}: not a train/run.py checkpoint") from None
+        infos = payload.get("infos")
+        if not isinstance(infos, dict):
+            raise SystemExit(f"{ckpt}: not a train/run.py checkpoint (no 'infos' with the run's settings)")
+        changes = {"device": device, "compile_encoder": device.startswith("cuda")}
+        if prior:
+            changes["prior"] = prior
+        try:
+            self.cfg = checkpoint_build_cfg(ckpt, infos, **changes)
+        except ValueError as err:
+            raise SystemExit(str(err)) from None
+        if self.cfg.method != "ppo" and not os.path.isfile(self.cfg.prior):
+            raise SystemExit(f"{ckpt}: its prior {self.cfg.prior} does not exist (--prior PATH if it moved)")
+        self.ckpt, self.device, self.infos, self._payload = ckpt, device, infos, payload
+        self.method, self.prior_path = self.cfg.method, self.cfg.prior
+        self.guidance_mode = self.cfg.guidance if self.method in GUIDED else None
+        self.task, self.hand = self.cfg.task, self.cfg.hand
+        self.saved_args = dict(infos.get("args") or {})
         self._wrapper = None  # the first env's method wrapper (its runner holds the policy)
         self.runner_cfg: dict | None = None
         self.policy = None
 
     def env_overrides(self) -> dict:
-        """TaskCfg overrides of the training run (as run.py's main builds them)."""
-        kw: dict = {"objects_root": self.ns.objects_root}
-        if self.ns.sim:
-            from dexmani_warp.tasks.cfg import sim_cfg_from_strings
-
-            try:
-                kw["sim"] = sim_cfg_from_strings(self.ns.sim)
-            except ValueError as err:
-                raise SystemExit(f"{self.ckpt}: saved --sim: {err}") from None
-        if self.ns.episode_length:
-            kw["episode_length"] = self.ns.episode_length
-        return kw
-
-    def _presets(self) -> list[str]:
-        # run.py without --preset chose by device (throughput on CUDA, cpu otherwise), which it did not save;
-        # the network sizes tell them apart, so try both (paper and throughput share the networks)
-        return [self.ns.preset] if self.ns.preset else ["throughput", "cpu"]
+        """TaskCfg overrides of the training run (the recorded BuildCfg's)."""
+        try:
+            return self.cfg.env_overrides()
+        except ValueError as err:
+            raise SystemExit(f"{self.ckpt}: recorded task settings: {err}") from None
 
     def wrap(self, env):
         """The env the policy steps: the method wrapper around ``env`` (the task env itself for ppo).
 
-        The first call builds the wrapper and the runner on ``env`` and loads the checkpoint's weights."""
+        The first call builds the wrapper and the runner on ``env`` and loads the checkpoint's actor."""
         if self._wrapper is not None:
             w = self._wrapper
             return w.rewrap(env) if hasattr(type(w), "rewrap") else env
-        from dexmani_warp.rl.ppo import ppo_preset
+        from dexmani_warp.rl.build import build
 
-        run, ns = self.run, self.ns
-        compile_enc = ns.compile_encoder if ns.compile_encoder is not None else self.device.startswith("cuda")
-        names = self._presets()
-        for i, name in enumerate(names):
-            wenv, cfg = run.build_for_method(
-                self.method,
-                env,
-                ppo_preset(name),
-                "eval",
-                self.prior_path,
-                self.guidance_mode,
-                ns.seed,
-                ns.encode_every,
-                compile_enc,
-            )
-            runner = run.make_runner_class()(wenv, cfg, log_dir=None, device=self.device)
-            try:
-                runner.load(str(self.ckpt), map_location=self.device)
-            except RuntimeError as err:
-                if "size mismatch" in str(err) and i + 1 < len(names):
-                    continue
-                raise SystemExit(f"{self.ckpt}: its networks do not match preset {name!r}: {err}") from None
-            self.preset = name
-            break
-        self._wrapper, self.runner_cfg = wenv, cfg
-        self.policy = runner.get_inference_policy(device=self.device)
-        return wenv
+        built = build(self.cfg, env=env)
+        try:
+            built.runner.alg.load(self._payload, {"actor": True}, True)
+        except (RuntimeError, KeyError) as err:
+            first = str(err).strip().splitlines()[0]
+            msg = f"{self.ckpt}: its networks do not match its recorded settings ({first})"
+            raise SystemExit(msg) from None
+        self.preset = self.cfg.preset
+        self._wrapper, self.runner_cfg = built.train_env, built.runner_cfg
+        self.policy = built.runner.get_inference_policy(device=self.device)
+        return built.train_env
 
     @property
     def guidance(self):
@@ -218,10 +185,12 @@ class TrainingAssembly:
             "task": self.task,
             "hand": self.hand,
             "method": self.method,
-            "guidance": self.guidance_mode if self.method in self.run.GUIDED else None,
+            "guidance": self.guidance_mode,
             "prior": self.prior_path,
             "prior_sha256": _sha256(self.prior_path) if self.prior_path else None,
-            "train_seed": self.ns.seed,
+            "train_seed": self.cfg.seed,
+            "protocol": self.cfg.protocol,
+            "env": list(self.cfg.env),
             "iterations": int(self.infos.get("next_iter", 0)),
             "env_steps": int(curve[-1]["env_steps"]) if curve else 0,
             "preset": getattr(self, "preset", None),
@@ -805,7 +774,9 @@ def summary_lines(report: dict) -> list[str]:
     r = report["run"]
     for mode, splits in report["results"].items():
         for split, s in splits.items():
-            f = functools.partial(_fmt, s)
+            def f(*a, s=s):
+                return _fmt(s, *a)
+
             lines.append(
                 f"[eval] {r['task']}/{r['hand']} {r['method']} {split} ({mode} action): success "
                 f"{f('success_rate', 100, 1)} % | angle {f('mean_angle', 1, 2)} rad | length "

@@ -32,6 +32,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
@@ -111,6 +112,14 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument("--eval-envs", type=int, default=None, help="worlds per split in the final evaluation")
     p.add_argument("--no-eval", action="store_true", help="skip the final evaluation")
+    p.add_argument(
+        "--eval-episodes",
+        type=int,
+        default=None,
+        help="after the quick evaluation, train/evaluate.py's protocol with this many episodes "
+        "per object and --eval-seeds seeds (eval_<N>x<S>.json; default: 100 on a GPU, 0 = off on the CPU)",
+    )
+    p.add_argument("--eval-seeds", type=int, default=3, help="evaluation seeds of --eval-episodes (3)")
     p.add_argument(
         "--eval-policy",
         choices=["mean", "sample", "both"],
@@ -208,8 +217,9 @@ def resolve_method(args: argparse.Namespace) -> tuple[str, str, str | None]:
     )
 
 
-def check_resumable(ckpt: str, method: str, guidance: str) -> dict:
-    """``infos`` of ``ckpt``; SystemExit if it is missing, unreadable or of another method / guidance."""
+def check_resumable(ckpt: str, method: str, guidance: str, task_settings: dict | None = None) -> dict:
+    """``infos`` of ``ckpt``; SystemExit if it is missing, unreadable, of another method / guidance, or
+    trained with other task settings (``task_settings``: protocol and --env, when the checkpoint has them)."""
     from dexmani_warp.rl.runner import read_checkpoint
 
     if not os.path.exists(ckpt):
@@ -225,6 +235,14 @@ def check_resumable(ckpt: str, method: str, guidance: str) -> dict:
             f"--resume: {ckpt} was trained with method={got[0]} guidance={got[1]}, "
             f"this run is method={want[0]} guidance={want[1]}"
         )
+    build = saved.get("build") or {}
+    for key, now in (task_settings or {}).items():
+        before = build.get(key, "default" if key == "protocol" else [])
+        if "build" in saved and before != now:
+            raise SystemExit(
+                f"--resume: {ckpt} was trained with {key}={before}, this run asks for {key}={now} "
+                "(a run keeps its task settings; start a new --out)"
+            )
     return saved
 
 
@@ -325,7 +343,7 @@ def preflight(plan: RunPlan):
         except OutputError as err:
             raise SystemExit(f"[run] {err}") from None
         if args.resume:
-            check_resumable(plan.ckpt, cfg.method, cfg.guidance)
+            check_resumable(plan.ckpt, cfg.method, cfg.guidance, {"protocol": cfg.protocol, "env": cfg.env})
     try:
         cfg.env_overrides()  # parses --sim
     except ValueError as err:
@@ -560,6 +578,28 @@ def evaluate_run(plan: RunPlan, built: Built) -> dict:
     return results
 
 
+def protocol_evaluation(plan: RunPlan) -> dict | None:
+    """train/evaluate.py on the run's checkpoint: exact episodes per object over several seeds, TCI / LDLJ /
+    SPARC (``--eval-episodes``, ``--eval-seeds``); None when off."""
+    args, device = plan.args, plan.cfg.device
+    episodes = args.eval_episodes if args.eval_episodes is not None else (0 if device == "cpu" else 100)
+    if episodes <= 0:
+        return None
+    import importlib.util
+
+    here = Path(__file__).with_name("evaluate.py")
+    spec = importlib.util.spec_from_file_location("dexmani_train_evaluate", here)
+    ev = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = ev  # dataclasses resolve their module by name
+    spec.loader.exec_module(ev)
+    policy = {"both": "both", "mean": "mean", "sample": "sample"}[args.eval_policy]
+    cfg = ev.EvalConfig(episodes_per_object=episodes, seeds=args.eval_seeds, policy=policy, device=device)
+    report = ev.evaluate_run(plan.out, cfg)
+    for line in ev.summary_lines(report):
+        print(line)
+    return report
+
+
 def _all_sum(stats: dict[str, float], device: str, distributed: bool) -> dict[str, float]:
     """Episode totals summed over all ranks, peaks (``*_peak``) their maximum (identity in one process)."""
     if not distributed:
@@ -613,6 +653,7 @@ def main(argv=None) -> int:
                 torch.distributed.destroy_process_group()  # rank 0 evaluates alone
             if plan.main_rank and not args.no_eval:
                 evaluate_run(plan, built)
+                protocol_evaluation(plan)
     except OutputError as err:
         raise SystemExit(f"[run] {err}") from None
     if plan.main_rank:
