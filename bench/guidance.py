@@ -39,7 +39,7 @@ def _timer(device: torch.device):
 
 def _prior(path: str | None, variant: str, device):
     from dexmani_warp.prior.config import make_config
-    from dexmani_warp.prior.export import FrozenPrior, default_prior_path, load_frozen_prior
+    from dexmani_warp.prior.frozen import FrozenPrior, default_prior_path, load_frozen_prior
 
     p = path or default_prior_path(variant)
     try:

@@ -102,7 +102,7 @@ def probe(args) -> dict:
     from dexmani_warp.tasks import make_env
     from dexmani_warp.tasks.cfg import ObsCfg
 
-    from dexmani_warp.prior.export import load_frozen_prior
+    from dexmani_warp.prior.frozen import load_frozen_prior
     from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, unpack_context
     from dexmani_warp.rl.methods import MethodConfig, build_method
 
@@ -216,7 +216,7 @@ def main(argv=None) -> int:
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     ap.add_argument("--json", default=None, help="write the result here")
     args = ap.parse_args(argv)
-    from dexmani_warp.prior.export import default_prior_path
+    from dexmani_warp.prior.frozen import default_prior_path
 
     args.prior = args.prior or str(default_prior_path("dexmani"))
     for path, what in ((args.prior, "--prior"), (args.checkpoint, "--checkpoint")):

@@ -21,8 +21,8 @@ import numpy as np
 
 def pace(root: str, delta: int = 4) -> dict:
     from dexmani_warp.human.format import RecordingFile, list_recordings
+    from dexmani_warp.human.glove import fingertip_contacts
     from dexmani_warp.human.synth import contact_switch_rate, fixed_contact_share
-    from dexmani_warp.human.tactile import fingertip_contacts
 
     rows = []
     for path in list_recordings(root):

@@ -21,7 +21,7 @@ import torch
 
 from dexmani_warp.cli import run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
-from dexmani_warp.prior.export import FrozenPrior
+from dexmani_warp.prior.frozen import FrozenPrior
 from dexmani_warp.prior.model import PriorModel
 from dexmani_warp.prior.synthetic import synthetic_batch
 

@@ -138,7 +138,7 @@ def test_baselines_train_and_evaluate(tmp_path, method):
 
 def test_method_flag_errors_and_default_fallback(tmp_path, monkeypatch, capsys):
     run = _load()
-    import dexmani_warp.prior.export as export
+    import dexmani_warp.prior.frozen as export
 
     missing = tmp_path / "pretrained"
     monkeypatch.setattr(export, "default_prior_path", lambda v="dexmani": missing / f"{v}.pt")

@@ -82,7 +82,7 @@ def test_ppo_checkpoint_exports_as_an_mlp(runs, tmp_path):
 
 
 def test_dexmani_checkpoint_exports_with_its_guidance(runs, tmp_path):
-    from dexmani_warp.rl.export import deployment_module
+    from dexmani_warp.rl.deploy import deployment_module
 
     export = _load("export")
     assert export.main([str(runs["dexmani"]), "--out", str(tmp_path), "--no-onnx"]) == 0

@@ -23,7 +23,7 @@ from dexmani_warp.cli import run_main
 from dexmani_warp.prior.config import PriorConfig
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
-from dexmani_warp.prior.export import FORMAT, load_frozen_prior
+from dexmani_warp.prior.frozen import FORMAT, load_frozen_prior
 from dexmani_warp.prior.model import PriorModel, select_targets
 
 

@@ -135,7 +135,7 @@ def prior_path(spec: RunSpec, a: argparse.Namespace) -> str | None:
         return None
     if a.priors:
         return os.path.join(a.priors, f"{spec.method}.pt")  # the prior variant is named like the method
-    from dexmani_warp.prior.export import default_prior_path
+    from dexmani_warp.prior.frozen import default_prior_path
 
     return str(default_prior_path(spec.method))
 

@@ -39,7 +39,7 @@ def parse_args(argv=None) -> argparse.Namespace:
 def export_checkpoint(checkpoint: str, out: str, *, prior: str | None = None, onnx: bool = True) -> dict:
     """Rebuild the actor of ``checkpoint`` (CPU, one env) and export it; -> export.json's content."""
     from dexmani_warp.rl.build import GUIDED, build_from_checkpoint
-    from dexmani_warp.rl.export import deployment_module, dummy_inputs, export_mlp_policy, export_policy
+    from dexmani_warp.rl.deploy import deployment_module, dummy_inputs, export_mlp_policy, export_policy
     from dexmani_warp.rl.residual_actor import ResidualActor
 
     changes = {"prior": prior} if prior else {}

@@ -31,7 +31,7 @@ from dexmani_warp.cli import add_debug_flag, run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.distributed import DistInfo, init_distributed, main_first
-from dexmani_warp.prior.export import default_prior_path
+from dexmani_warp.prior.frozen import default_prior_path
 from dexmani_warp.prior.trainer import RunSettings, Trainer
 from dexmani_warp.runs import OutputError, check_writable, claim_output
 

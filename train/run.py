@@ -183,7 +183,7 @@ def resolve_method(args: argparse.Namespace) -> tuple[str, str, str | None]:
 
     Without ``--method`` (and ``--prior``) a missing shipped DexMani prior falls back to ppo with a message.
     """
-    from dexmani_warp.prior.export import default_prior_path
+    from dexmani_warp.prior.frozen import default_prior_path
     from dexmani_warp.rl.methods import PRIOR_VARIANT
 
     method = args.method or DEFAULT_METHOD
@@ -356,7 +356,7 @@ def load_prior(cfg: BuildCfg):
     """The frozen prior of ``cfg`` on its device (None for ppo); a SystemExit line if it cannot be used."""
     if cfg.method == "ppo":
         return None
-    from dexmani_warp.prior.export import load_frozen_prior
+    from dexmani_warp.prior.frozen import load_frozen_prior
     from dexmani_warp.rl.methods import PRIOR_VARIANT
 
     try:

@@ -21,7 +21,7 @@ from dexmani_warp.atomic import atomic_path
 
 from . import kinematics as K
 from .format import FORMAT_VERSION, RecordingFile
-from .tactile import fingertip_contacts
+from .glove import fingertip_contacts
 
 LABELS_VERSION = 1
 

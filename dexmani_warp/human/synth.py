@@ -22,9 +22,9 @@ from scipy.spatial.transform import Rotation
 
 from .format import Recording, write_recording
 from .gait import hand_object_clearance, plan_gait, rollout, smooth_noise
+from .glove import BEND_TAXELS, FINGER_GRID, PALM_TAXELS
 from .kinematics import HandModel
 from .shapes import OBJECTS, ObjectSpec, get_object
-from .tactile import BEND_TAXELS, FINGER_GRID, PALM_TAXELS
 
 _PLAN_ATTEMPTS = 30
 

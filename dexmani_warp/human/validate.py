@@ -25,8 +25,8 @@ from dexmani_warp.cli import add_debug_flag, run_main
 
 from . import kinematics as K
 from .format import RecordingFile, RecordingFormatError, list_recordings
+from .glove import fingertip_contacts
 from .shapes import ObjectSpec, object_sdf
-from .tactile import fingertip_contacts
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ RL side::
 """
 
 from .config import VARIANTS, LossWeights, NegativeMix, PriorConfig, make_config
-from .export import FrozenPrior, default_prior_path, export_frozen, load_frozen_prior
+from .frozen import FrozenPrior, default_prior_path, export_frozen, load_frozen_prior
 from .model import PriorModel
 
 __all__ = [

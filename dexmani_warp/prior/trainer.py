@@ -34,7 +34,7 @@ from .distributed import (
     wrap_ddp,
 )
 from .evaluation import evaluate_prior
-from .export import atomic_torch_save, export_frozen
+from .frozen import atomic_torch_save, export_frozen
 from .model import PriorModel, select_targets
 
 RESUMABLE_CHANGES = ("epochs",)  # config fields a resumed run may change

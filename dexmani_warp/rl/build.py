@@ -119,7 +119,7 @@ def wrap_for_method(cfg: BuildCfg, env, prior=None):
     preset = cfg.ppo()
     if cfg.method == "ppo":
         return env, preset.to_runner_cfg(run_name=cfg.run_name)
-    from dexmani_warp.prior.export import load_frozen_prior
+    from dexmani_warp.prior.frozen import load_frozen_prior
 
     from .guidance import GuidanceConfig
     from .methods import PRIOR_VARIANT, MethodConfig, build_method

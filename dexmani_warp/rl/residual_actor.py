@@ -174,13 +174,13 @@ class ResidualActor(nn.Module):
 
     def as_jit(self) -> nn.Module:
         """Traced deployment module (``export_groups`` concatenated, xi) -> executed action, with guidance."""
-        from .export import deployment_module, trace
+        from .deploy import deployment_module, trace
 
         return trace(deployment_module(self))
 
     def as_onnx(self, verbose: bool = False) -> nn.Module:
         """Deployment module with the attributes ``OnPolicyRunner.export_policy_to_onnx`` reads."""
-        from .export import deployment_module, dummy_inputs
+        from .deploy import deployment_module, dummy_inputs
 
         mod = deployment_module(self)
         mod.get_dummy_inputs = lambda: dummy_inputs(mod)

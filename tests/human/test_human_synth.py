@@ -7,9 +7,9 @@ import pytest
 
 from dexmani_warp.human import gait
 from dexmani_warp.human import kinematics as K
+from dexmani_warp.human.glove import fingertip_contacts
 from dexmani_warp.human.shapes import OBJECTS, get_object
 from dexmani_warp.human.synth import SynthConfig, generate_recording, main
-from dexmani_warp.human.tactile import fingertip_contacts
 
 CFG = SynthConfig(recordings=3, seed=11, frames_min=150, frames_max=160, image_size=0)
 

@@ -9,7 +9,7 @@ from dexmani_warp.prior.encoder import (
     random_masking,
     transformer,
 )
-from dexmani_warp.prior.export import FrozenPrior, default_prior_path, load_frozen_prior
+from dexmani_warp.prior.frozen import FrozenPrior, default_prior_path, load_frozen_prior
 from dexmani_warp.prior.synthetic import synthetic_batch
 
 

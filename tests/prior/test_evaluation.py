@@ -48,7 +48,7 @@ def _load_script(rel):
 def test_evaluate_cli_and_bench_smoke(tiny, tmp_path, capsys):
     import json
 
-    from dexmani_warp.prior.export import export_frozen
+    from dexmani_warp.prior.frozen import export_frozen
 
     export_frozen(PriorModel(tiny("dexmani")), tmp_path / "frozen.pt")
     assert (

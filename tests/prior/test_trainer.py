@@ -3,7 +3,7 @@ import json
 import pytest
 import torch
 
-from dexmani_warp.prior.export import load_frozen_prior
+from dexmani_warp.prior.frozen import load_frozen_prior
 from dexmani_warp.prior.synthetic import SyntheticWindows
 from dexmani_warp.prior.trainer import RunSettings, Trainer, warmup_cosine
 

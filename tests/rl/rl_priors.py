@@ -6,7 +6,7 @@ import torch
 from torch import nn
 
 from dexmani_warp.prior.config import make_config
-from dexmani_warp.prior.export import FrozenPrior
+from dexmani_warp.prior.frozen import FrozenPrior
 
 
 class PlantedPrior(nn.Module):

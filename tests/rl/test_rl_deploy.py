@@ -8,7 +8,7 @@ from rl_priors import tiny_frozen_prior
 from rsl_rl.runners import OnPolicyRunner
 
 from dexmani_warp.manipulability import contact_manipulability
-from dexmani_warp.rl.export import (
+from dexmani_warp.rl.deploy import (
     TorchFingertipKinematics,
     deployment_module,
     export_policy,

@@ -1,7 +1,7 @@
 import pytest
 import torch
 
-from dexmani_warp.prior.export import export_frozen, load_frozen_prior
+from dexmani_warp.prior.frozen import export_frozen, load_frozen_prior
 from dexmani_warp.prior.model import PriorModel
 from dexmani_warp.prior.synthetic import synthetic_batch
 

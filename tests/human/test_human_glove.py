@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from dexmani_warp.human.tactile import (
+from dexmani_warp.human.glove import (
     ACTIVE_TAXELS,
     BEND_TAXELS,
     FINGER_GRID,
