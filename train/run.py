@@ -16,10 +16,10 @@ through the same wrapper.
 Outputs in --out: ``checkpoint.pt`` (latest, atomic, after every --save-every iterations; it records the
 whole configuration, so ``train/export.py`` needs only the file), TensorBoard events,
 ``curve.csv``/``curve.json`` (env-steps over all ranks, success rate and mean angle reached over the
-episodes that ended in each chunk, empty where none ended), ``eval.json``. An existing run folder is refused
-unless --resume (continue it; ``--iterations N`` then means N *more* iterations) or --overwrite (replace it);
-a run that stops before its first checkpoint leaves no folder behind. Under torchrun only rank 0 writes
-files; the checkpoint does not depend on the process count.
+episodes that ended in each chunk, empty where none ended), ``eval.json``, ``rollout.mp4`` (--video). An
+existing run folder is refused unless --resume (continue it; ``--iterations N`` then means N *more*
+iterations) or --overwrite (replace it); a run that stops before its first checkpoint leaves no folder
+behind. Under torchrun only rank 0 writes files; the checkpoint does not depend on the process count.
 """
 
 from __future__ import annotations
@@ -160,6 +160,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument("--objects-root", default="", help="objects folder (default: assets_usd/objects)")
     p.add_argument(
+        "--video",
+        action="store_true",
+        help="after training, record <out>/rollout.mp4: 4 worlds of the seen split, one episode "
+        "(train/record.py)",
+    )
+    p.add_argument(
         "--sim",
         nargs="*",
         default=[],
@@ -290,6 +296,11 @@ class RunPlan:
         return self.dist.rank == 0
 
 
+def hand_label(hand: str) -> str:
+    """A hand's name in run folders: the built-in name, or the file stem of a hand given as a path."""
+    return os.path.splitext(os.path.basename(os.path.normpath(hand)))[0]
+
+
 def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
     """Method, prior, device, preset and folder of this run (one SystemExit line on inconsistent flags)."""
     rank = dist.rank
@@ -316,7 +327,7 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
         episode_length=args.episode_length,
         protocol=args.protocol,
         env=list(args.env),
-        run_name=f"{args.task}_{args.hand}_{tag}",
+        run_name=f"{args.task}_{hand_label(args.hand)}_{tag}",
     )
     out = args.out or os.path.join("runs", cfg.run_name)
     if device == "cpu" and args.preset is None and rank == 0:
@@ -387,7 +398,9 @@ def check_assets(cfg: BuildCfg, splits: tuple[str, ...]) -> None:
             entries = load_manifest(cfg.task, split, root)
         except (OSError, ValueError) as err:
             fix = (
-                f"; write them with: python -m dexmani_warp.objects.build --out {root} --no-docs"
+                f"; write them with: python -m dexmani_warp.objects.build --out {root} --no-docs, or add "
+                f"meshes with: python -m dexmani_warp.objects.add MESH --task {cfg.task} --split {split} "
+                f"--objects-root {root}"
                 if root and isinstance(err, FileNotFoundError)
                 else ""
             )
@@ -651,6 +664,8 @@ def main(argv=None) -> int:
             train(plan, built, curve, next_it, t_start)
             if plan.dist.is_distributed:
                 torch.distributed.destroy_process_group()  # rank 0 evaluates alone
+            if plan.main_rank and args.video:
+                record_video(plan, built)
             if plan.main_rank and not args.no_eval:
                 evaluate_run(plan, built)
                 protocol_evaluation(plan)
@@ -660,6 +675,24 @@ def main(argv=None) -> int:
         kept = os.path.isdir(plan.out)
         print(f"[run] outputs in {plan.out}" if kept else "[run] no iteration ran: nothing written")
     return 0
+
+
+def record_video(plan: RunPlan, built: Built) -> dict:
+    """``--video``: <out>/rollout.mp4 of the trained policy (4 worlds of the seen split, one episode, the
+    evaluation's seed), by train/record.py."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "dexmani_train_record", os.path.join(os.path.dirname(os.path.abspath(__file__)), "record.py")
+    )
+    record = sys.modules[spec.name] = importlib.util.module_from_spec(spec)  # (its dataclasses look it up)
+    spec.loader.exec_module(record)
+    policy = built.runner.get_inference_policy(device=plan.cfg.device)
+    path = os.path.join(plan.out, "rollout.mp4")
+    res = record.record_built(policy, built, path, seed=plan.args.seed + 1000)
+    ok, n = sum(res["successes"]), len(res["successes"])
+    print(f"[run] video: {res['path']} ({res['frames']} frames, {ok}/{n} worlds reached the goal)")
+    return res
 
 
 def _quiet(fn, *a):

@@ -112,16 +112,21 @@ def handle(shape: str, s: float):
     raise ValueError(f"faucet handle shape: unknown {shape!r}; expected one of {SEEN + UNSEEN}")
 
 
-def make_faucet(name: str, split: str, shape: str, rng: np.random.Generator) -> ObjectSpec:
-    s = float(rng.uniform(0.85, 1.15))
-    r_riser = float(rng.uniform(0.018, 0.024))
-    h_riser = float(rng.uniform(0.06, 0.09))
+def base_parts(r_riser: float, h_riser: float) -> tuple[S.Part, ...]:
+    """Fixed faucet base in the object frame: riser (radius, height m), flange on the table, spout on -x."""
     spout_z = 0.55 * h_riser
-    base = (
+    return (
         S.cylinder(r_riser, 0.5 * h_riser, pos=(0, 0, 0.5 * h_riser), color=BASE_COLOR),
         S.cylinder(1.6 * r_riser, 0.004, pos=(0, 0, 0.004), color=BASE_COLOR),  # flange on the table
         S.box(0.03, 0.007, 0.007, pos=(-(r_riser + 0.025), 0, spout_z), color=BASE_COLOR),  # spout (-x)
     )
+
+
+def make_faucet(name: str, split: str, shape: str, rng: np.random.Generator) -> ObjectSpec:
+    s = float(rng.uniform(0.85, 1.15))
+    r_riser = float(rng.uniform(0.018, 0.024))
+    h_riser = float(rng.uniform(0.06, 0.09))
+    base = base_parts(r_riser, h_riser)
     parts, targets, z_grip = handle(shape, s)
     mass = round(0.03 + 0.03 * s, 4)
     joint = JointSpec(

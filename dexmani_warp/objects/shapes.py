@@ -229,15 +229,20 @@ def convex_decomposition(
     max_hulls: int = 8,
     resolution: int = 2000,
     mcts_iterations: int = 150,
+    max_hull_vertices: int | None = None,
 ):
     """coacd pieces of ``mesh`` as a list of [V, 3] vertex arrays, cached in ``cache_dir`` by content hash.
 
     The cache file (JSON) is keyed by the mesh bytes and the coacd settings, so a cached result is reused
     byte for byte and regenerating the assets does not depend on coacd's run-to-run behaviour.
+    ``max_hull_vertices``: let coacd decimate every piece to at most that many vertices (None: no
+    decimation, coacd's pieces as they come; the procedural handle's pieces are small anyway).
     """
     v = np.round(np.asarray(mesh.vertices, dtype=np.float64), 7)
     f = np.asarray(mesh.faces, dtype=np.int64)
     settings = f"{threshold},{max_hulls},{resolution},{mcts_iterations}"
+    if max_hull_vertices is not None:
+        settings += f",decimate{max_hull_vertices}"
     key = hashlib.sha256(v.tobytes() + f.tobytes() + settings.encode()).hexdigest()[:16]
     path = Path(cache_dir) / f"coacd_{key}.json"
     if path.exists():
@@ -250,7 +255,8 @@ def convex_decomposition(
         coacd.Mesh(v, f),
         threshold=threshold,
         max_convex_hull=max_hulls,
-        max_ch_vertex=48,
+        max_ch_vertex=48 if max_hull_vertices is None else max_hull_vertices,
+        decimate=max_hull_vertices is not None,
         resolution=resolution,
         mcts_iterations=mcts_iterations,
         seed=0,
