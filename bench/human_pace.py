@@ -3,7 +3,7 @@
     python bench/human_pace.py data/human --json pace.json
 
 For every recording (``*.h5`` under the folder) the contact states come from the same tactile rule as the
-labels (``human.tactile.fingertip_contacts``). Prints, over recordings, the contact-set switches per second
+labels (``human.glove.fingertip_contacts``). Prints, over recordings, the contact-set switches per second
 (a digit going off or on counts once) and the share of windows (t, t + delta) whose contact set never
 changes (``--delta`` 4 frames, the pretraining's Δ): the windows the energy is trained on, since a robot
 candidate action keeps the current contact set. Also splits the figures by turn sense (d = +z / -z).
