@@ -351,4 +351,6 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from dexmani_warp.cli import run_main
+
+    sys.exit(run_main(main))
