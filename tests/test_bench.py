@@ -200,3 +200,30 @@ def test_human_pace_reports_switches_and_fixed_windows(tmp_path, capsys):
     assert res["all"]["recordings"] == 2 and res["+z"]["recordings"] == res["-z"]["recordings"] == 1
     assert 0.0 < res["all"]["fixed_window_share"] <= 1.0 and res["all"]["switches_per_s"]["max"] < 12.0
     assert "fixed contact set" in capsys.readouterr().out
+
+
+def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
+    """Train DexMani one tiny iteration, then the probe reports the residual's response to b."""
+    import importlib.util
+
+    from dexmani_warp.prior.config import make_config
+    from dexmani_warp.prior.frozen import export_frozen
+    from dexmani_warp.prior.model import PriorModel
+
+    cfg = make_config(variant="dexmani", image_size=32, dim=32, depth=1, heads=2, history=2, decoder_dim=32,
+                      decoder_heads=2, context_hidden=32, energy_hidden=32)  # fmt: skip
+    prior = tmp_path / "p.pt"
+    export_frozen(PriorModel(cfg), prior)
+    spec = importlib.util.spec_from_file_location("run_for_usage", BENCH.parent / "train" / "run.py")
+    run = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = run
+    spec.loader.exec_module(run)
+    out = tmp_path / "run"
+    run.main(["--method", "dexmani", "--prior", str(prior), "--device", "cpu", "--preset", "cpu", "--num-envs",
+              "2", "--iterations", "1", "--episode-length", "6", "--no-eval", "--out", str(out)])  # fmt: skip
+    mod = _load("residual_usage")
+    mod.main([str(out), "--envs", "2", "--steps", "3", "--json", str(tmp_path / "use.json")])
+    res = json.loads((tmp_path / "use.json").read_text())
+    assert res["method"] == "dexmani" and res["states"] == 6
+    assert set(res["db_gain"]) == {"mean", "sem", "n"}
+    assert res["std_residual"] > 0

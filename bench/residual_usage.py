@@ -1,0 +1,124 @@
+"""Does a trained residual policy use the guidance bias b? A probe of a DexMani (or VTA-E) checkpoint.
+
+    python bench/residual_usage.py runs/cap_leap_dexmani/checkpoint.pt --envs 64 --steps 40 --json use.json
+
+Runs the checkpoint's mean action for ``--steps`` control steps on ``--envs`` worlds (its recorded task
+settings), and at every step with a bias (b != 0) measures, per state:
+
+- ``db_gain``: ||∂μ_r/∂b|| (Frobenius norm of the residual mean's Jacobian with respect to its b input,
+  [A, A]), against ``da0_gain`` = ||∂μ_r/∂a0||: how strongly the residual responds to b compared with a0
+- ``cos_correction_b``: cosine between the executed correction λ_R μ_r and b (1 = the residual follows b)
+- ``cos_correction_b_zeroed``: the same with b replaced by 0 in the residual's input (what the residual
+  does without the hint: if it is close to the first, the correction does not come from b)
+- ``bias_norm``, ``correction_norm``: |b| and |λ_R μ_r| per state (action units)
+
+plus the two Gaussian blocks' standard deviations (base a0 and residual Δa). Writes ``--json`` with the
+device and settings. CPU is enough (a checkpoint trained on a GPU loads on the CPU).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+import numpy as np
+import torch
+
+FIGURES = (
+    "db_gain", "da0_gain", "cos_correction_b", "cos_correction_b_zeroed", "bias_norm", "correction_norm"
+)  # fmt: skip
+
+
+def _stats(xs) -> dict:
+    a = np.asarray([x for x in xs if np.isfinite(x)], np.float64)
+    if a.size == 0:
+        return {"mean": float("nan"), "sem": float("nan"), "n": 0}
+    sem = float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else 0.0
+    return {"mean": float(a.mean()), "sem": sem, "n": int(a.size)}
+
+
+def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
+    from dexmani_warp.rl.build import build_from_checkpoint
+    from dexmani_warp.rl.residual_actor import ResidualActor
+
+    built, infos = build_from_checkpoint(checkpoint, num_envs=envs, device=device)
+    actor = built.runner.alg.actor
+    if not isinstance(actor, ResidualActor):
+        raise ValueError(f"{checkpoint}: a {built.cfg.method} checkpoint has no residual policy to probe")
+    env = built.train_env
+    obs = env.get_observations()
+    A, lam = actor.A, actor.lam
+    rows = {k: [] for k in FIGURES}
+    active = 0
+    for _ in range(steps):
+        with torch.no_grad():
+            x = actor.obs_normalizer(actor._raw(obs))
+            mu0 = actor.base(x[:, : actor.base_dim])
+            b = actor.bias(obs, mu0)
+        has = b.abs().amax(-1) > 0
+        active += int(has.sum())
+        if has.any():
+            xs, a0s, bs = x[has], mu0[has], b[has]
+            with torch.enable_grad():
+                inp = torch.cat([xs, a0s, bs], -1).detach().requires_grad_(True)
+                mur = actor.res(inp)
+                jac = torch.stack(
+                    [torch.autograd.grad(mur[:, i].sum(), inp, retain_graph=True)[0] for i in range(A)], 1
+                )  # [n, A, in]: rows of the residual's Jacobian
+            d_b, d_a0 = jac[..., -A:], jac[..., -2 * A : -A]
+            with torch.no_grad():
+                corr = lam * mur
+                zero = lam * actor.res(torch.cat([xs, a0s, torch.zeros_like(bs)], -1))
+                cos = torch.nn.functional.cosine_similarity(corr, bs, dim=-1)
+                cos0 = torch.nn.functional.cosine_similarity(zero, bs, dim=-1)
+            rows["db_gain"] += d_b.flatten(1).norm(dim=-1).tolist()
+            rows["da0_gain"] += d_a0.flatten(1).norm(dim=-1).tolist()
+            rows["cos_correction_b"] += cos.tolist()
+            rows["cos_correction_b_zeroed"] += cos0.tolist()
+            rows["bias_norm"] += bs.norm(dim=-1).tolist()
+            rows["correction_norm"] += corr.detach().norm(dim=-1).tolist()
+        with torch.no_grad():
+            act = built.runner.get_inference_policy(device=device)(obs)
+            obs, _, _, _ = env.step(act)
+    out = {k: _stats(v) for k, v in rows.items()}
+    out.update(
+        method=built.cfg.method, guidance=built.cfg.guidance, iterations=int(infos.get("next_iter", 0)),
+        states=envs * steps, states_with_bias=active,
+        std_base=float(actor.log_std0.detach().exp().mean()),
+        std_residual=float(actor.log_stdr.detach().exp().mean()),
+    )  # fmt: skip
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("checkpoint", help="a DexMani / VTA-E checkpoint.pt of train/run.py (or its run folder)")
+    ap.add_argument("--envs", type=int, default=64, help="worlds (64)")
+    ap.add_argument("--steps", type=int, default=40, help="control steps probed (40)")
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--json", default=None, help="write the figures here")
+    a = ap.parse_args(argv)
+    path = os.path.join(a.checkpoint, "checkpoint.pt") if os.path.isdir(a.checkpoint) else a.checkpoint
+    torch.set_num_threads(max(1, min(4, torch.get_num_threads())))
+    res = probe(path, a.envs, a.steps, a.device)
+    res = {"checkpoint": path, "device": a.device, "settings": vars(a), **res}
+    for k in FIGURES:
+        r = res[k]
+        print(f"{k:24s} {r['mean']:+.4f} ± {r['sem']:.4f} (n={r['n']})")
+    print(f"states with a bias {res['states_with_bias']}/{res['states']}; std base {res['std_base']:.3f}, "
+          f"residual {res['std_residual']:.3f} ({res['method']}-{res['guidance']}, "
+          f"{res['iterations']} iterations)")  # fmt: skip
+    if a.json:
+        tmp = a.json + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(res, f, indent=1)
+        os.replace(tmp, a.json)
+    return 0
+
+
+if __name__ == "__main__":
+    from dexmani_warp.cli import run_main
+
+    sys.exit(run_main(main))
