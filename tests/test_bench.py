@@ -219,7 +219,8 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     sys.modules[spec.name] = run
     spec.loader.exec_module(run)
     out = tmp_path / "run"
-    tiny = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--iterations", "1", "--episode-length", "6"]
+    tiny = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--iterations", "1"]
+    tiny += ["--episode-length", "6"]
     run.main(["--method", "dexmani", "--prior", str(prior), *tiny, "--no-eval", "--out", str(out)])
     mod = _load("residual_usage")
     mod.main([str(out), "--envs", "2", "--steps", "3", "--json", str(tmp_path / "use.json")])
