@@ -14,9 +14,10 @@ setup: $(VENV)/.ready
 run: setup
 	$(PY) train/run.py
 
+# the suite runs on every core (pytest-xdist), one test file per worker so that module fixtures are built once
 test: setup
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadfile
 
 lint: setup
 	$(PY) -m ruff check .
