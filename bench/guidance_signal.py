@@ -28,7 +28,6 @@ can be probed with an older prior or sensor. Writes ``--json`` with device, vers
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -239,10 +238,9 @@ def main(argv=None) -> int:
           f"bias at clip {res['bias_at_clip_share']:.3f}, contacts {res['contacts_mean']:.2f}, "
           f"phantom rate {res['phantom_rate']:.4f}; device {dev}")  # fmt: skip
     if args.json:
-        tmp = args.json + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(res, f, indent=1)
-        os.replace(tmp, args.json)
+        from dexmani_warp.atomic import atomic_write_json
+
+        atomic_write_json(args.json, res, indent=1)
     return 0
 
 

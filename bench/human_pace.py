@@ -12,7 +12,6 @@ candidate action keeps the current contact set. Also splits the figures by turn 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -72,10 +71,9 @@ def main(argv=None) -> int:
                   f"{sw['mean']:.2f}/s ({sw['min']:.2f}-{sw['max']:.2f}), windows of {a.delta} frames with a "
                   f"fixed contact set {s['fixed_window_share']:.3f}")  # fmt: skip
     if a.json:
-        tmp = a.json + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(res, f, indent=1)
-        os.replace(tmp, a.json)
+        from dexmani_warp.atomic import atomic_write_json
+
+        atomic_write_json(a.json, res, indent=1)
     return 0
 
 

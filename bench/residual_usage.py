@@ -19,7 +19,6 @@ device and settings. CPU is enough (a checkpoint trained on a GPU loads on the C
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 
@@ -111,10 +110,9 @@ def main(argv=None) -> int:
           f"residual {res['std_residual']:.3f} ({res['method']}-{res['guidance']}, "
           f"{res['iterations']} iterations)")  # fmt: skip
     if a.json:
-        tmp = a.json + ".tmp"
-        with open(tmp, "w") as f:
-            json.dump(res, f, indent=1)
-        os.replace(tmp, a.json)
+        from dexmani_warp.atomic import atomic_write_json
+
+        atomic_write_json(a.json, res, indent=1)
     return 0
 
 

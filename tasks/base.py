@@ -104,7 +104,7 @@ class DexRotationEnv(VecEnv):
         wrist = torch.tensor(sc.wrist_pose, **f32)
         self._wrist0 = wrist.clone()  # [N,7] nominal wrist pose per world
         self.wrist_pos, self.wrist_quat = wrist[:, :3], wrist[:, 3:]  # current (per-episode) wrist pose
-        axis_w = torch.tensor(self.turn_axis_world, **f32).expand(n, 3)
+        self._turn_axis_w = axis_w = torch.tensor(self.turn_axis_world, **f32).expand(n, 3)
         # d of the paper: the desired rotation axis with its sense [N,3], wrist frame (right-hand rule)
         self.task_axis = quat_rotate_inv(self.wrist_quat, axis_w)
         self.ref_point_body = torch.tensor(sc.ref_point, **f32)  # [N,3] m, object body frame
@@ -409,8 +409,7 @@ class DexRotationEnv(VecEnv):
         self.wrist_pos.copy_(wrist[:, :3])
         self.wrist_quat.copy_(wrist[:, 3:])
         self._kin_wrist.copy_(wrist)
-        axis_w = torch.tensor(self.turn_axis_world, dtype=torch.float32, device=dev).expand(n, 3)
-        self.task_axis.copy_(quat_rotate_inv(self.wrist_quat, axis_w))
+        self.task_axis.copy_(quat_rotate_inv(self.wrist_quat, self._turn_axis_w))
         notify = getattr(self.solver, "notify_model_changed", None)
         if notify is not None:  # MuJoCo poses the fixed (mocap) hand roots from the joint frames
             notify(newton.ModelFlags.JOINT_PROPERTIES)

@@ -7,6 +7,8 @@ cap turns forward without fingertip contact; d sums the fingertip distances to a
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from .base import DexRotationEnv
@@ -49,8 +51,7 @@ class RevoluteObjectEnv(DexRotationEnv):
 
     def _randomise_dynamics(self, mask: torch.Tensor) -> None:
         """Worlds where ``mask`` draw the joint's damping and friction (ResetCfg.object_dynamics_scale)."""
-        s = self.cfg.reset.object_dynamics_scale
-        ln = torch.log(torch.tensor(s, device=self.device))
+        ln = math.log(self.cfg.reset.object_dynamics_scale)
         for base, view in ((self._damping0, self._joint_damping), (self._friction0, self._joint_friction)):
             u = torch.rand(self.num_envs, generator=self._gen, device=self.device) * 2 - 1
             new = base * torch.exp(ln * u)
