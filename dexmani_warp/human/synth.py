@@ -27,6 +27,7 @@ from .kinematics import HandModel
 from .shapes import OBJECTS, ObjectSpec, get_object
 
 _PLAN_ATTEMPTS = 30
+_HAND_DRAWS = 5  # hands tried per recording before the object is reported as unplannable
 
 
 @dataclass(frozen=True)
@@ -110,18 +111,37 @@ def _wrist_poses(rng, T: int) -> tuple[np.ndarray, np.ndarray]:
     return rot.as_matrix(), p
 
 
+def _draw_hand(cfg: SynthConfig, rng) -> HandModel:
+    hl = rng.uniform(*cfg.hand_length)
+    return HandModel.from_size(hl, hl * rng.uniform(0.42, 0.48))
+
+
+def _hand_and_plan(cfg: SynthConfig, spec: ObjectSpec, rng, model: HandModel | None):
+    """A hand (``model``, or a new draw when None) and a feasible gait plan for it. A hand for which the
+    planner finds no gait on this object in 400 placements (seen: a 0.20 m hand on ellipsoid_35_25) is replaced by a new draw, up to ``_HAND_DRAWS`` hands: a subject who cannot turn an
+    object does not appear in its recordings."""
+    for draw in range(_HAND_DRAWS):
+        model = model or _draw_hand(cfg, rng)
+        try:
+            return model, plan_gait(spec, model, rng, tries=400, cycle_range=(cfg.cycle_min, cfg.cycle_max))
+        except RuntimeError:
+            if draw == _HAND_DRAWS - 1:
+                raise
+            model = None
+    raise AssertionError("unreachable")
+
+
 def generate_recording(cfg: SynthConfig, index: int) -> Recording:
     """Recording ``index`` of the dataset defined by ``cfg`` (deterministic in (cfg.seed, index))."""
     rng = np.random.default_rng([cfg.seed, index])
     names = cfg.objects or tuple(o.name for o in OBJECTS)
     spec: ObjectSpec = get_object(names[index % len(names)])
-    hl = rng.uniform(*cfg.hand_length)
-    model = HandModel.from_size(hl, hl * rng.uniform(0.42, 0.48))
+    model = _draw_hand(cfg, rng)
     T0 = int(rng.integers(cfg.frames_min, cfg.frames_max + 1))
     regrasp = rng.uniform(cfg.regrasp_min, cfg.regrasp_max)
     sense = cfg.sense(index)
     for _ in range(_PLAN_ATTEMPTS):  # the planner checks one turn; accept only if the whole episode is clean
-        plan = plan_gait(spec, model, rng, tries=400, cycle_range=(cfg.cycle_min, cfg.cycle_max))
+        model, plan = _hand_and_plan(cfg, spec, rng, model)
         # the pace: every digit re-grasps `regrasp` times per second, so the object turns at cycle * regrasp;
         # a slow (short-stroke) grip gets a longer recording, up to 2x, for its full turn
         omega_mean = plan.cycle * regrasp

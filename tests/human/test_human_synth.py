@@ -102,3 +102,24 @@ def test_config_errors_and_cli(tmp_path):
     main(["--out", str(tmp_path), "--recordings", "1", "--frames-min", "40", "--frames-max", "40",
           "--image-size", "0", "--workers", "1", "--objects", "mug_small"])  # fmt: skip
     assert len(list(tmp_path.glob("rec_*.h5"))) == 1
+
+
+def test_hand_that_finds_no_gait_is_redrawn(monkeypatch):
+    """The planner failing for the first hand drawn makes the recording use another hand, not fail."""
+    import dexmani_warp.human.synth as synth
+
+    first = generate_recording(CFG, 0).generator["hand_length"]
+    real, calls = synth.plan_gait, []
+
+    def fail_first(spec, model, rng, **kw):
+        calls.append(model.hand_length)
+        if len(calls) == 1:
+            raise RuntimeError("no feasible gait")
+        return real(spec, model, rng, **kw)
+
+    monkeypatch.setattr(synth, "plan_gait", fail_first)
+    rec = generate_recording(CFG, 0)
+    assert calls[0] == pytest.approx(first) and rec.generator["hand_length"] == calls[1] != calls[0]
+    monkeypatch.setattr(synth, "plan_gait", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("never")))
+    with pytest.raises(RuntimeError, match="never"):
+        generate_recording(CFG, 0)
