@@ -118,8 +118,9 @@ def _draw_hand(cfg: SynthConfig, rng) -> HandModel:
 
 def _hand_and_plan(cfg: SynthConfig, spec: ObjectSpec, rng, model: HandModel | None):
     """A hand (``model``, or a new draw when None) and a feasible gait plan for it. A hand for which the
-    planner finds no gait on this object in 400 placements (seen: a 0.20 m hand on ellipsoid_35_25) is replaced by a new draw, up to ``_HAND_DRAWS`` hands: a subject who cannot turn an
-    object does not appear in its recordings."""
+    planner finds no gait on this object in 400 placements (seen: a 0.20 m hand on ellipsoid_35_25) is
+    replaced by a new draw, up to ``_HAND_DRAWS`` hands: a subject who cannot turn an object does not appear
+    in its recordings."""
     for draw in range(_HAND_DRAWS):
         model = model or _draw_hand(cfg, rng)
         try:
