@@ -34,6 +34,7 @@ import time
 
 import numpy as np
 import torch
+from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
 SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
 FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
@@ -69,14 +70,6 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float:
     if np.ptp(x) == 0 or np.ptp(y) == 0:
         return float("nan")
     return float(spearmanr(x, y).statistic)
-
-
-def _mean_sem(xs) -> dict:
-    a = np.asarray([x for x in xs if np.isfinite(x)], np.float64)
-    if a.size == 0:
-        return {"mean": float("nan"), "sem": float("nan"), "n": 0}
-    return {"mean": float(a.mean()), "sem": float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else 0.0,
-            "n": int(a.size)}  # fmt: skip
 
 
 def load_policy(checkpoint: str, env, device: str):
@@ -187,7 +180,7 @@ def probe(args) -> dict:
         rows["spread"].append(dt[idx].std())
         rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
     b = out.b.abs().amax(-1).cpu().numpy()
-    result = {k: _mean_sem(v) for k, v in rows.items()}
+    result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(
         states=S, states_used=used, active_share=float(has.mean()), bias_at_clip_share=float(
             (b[has] >= gcfg.b_max - 1e-6).mean()) if has.any() else float("nan"),
@@ -222,7 +215,6 @@ def main(argv=None) -> int:
         if path and not os.path.isfile(path):
             raise SystemExit(f"{what} {path}: no such file")
     t0 = time.time()
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     res = probe(args)
     import newton
     import warp as wp

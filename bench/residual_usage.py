@@ -22,20 +22,12 @@ import argparse
 import os
 import sys
 
-import numpy as np
 import torch
+from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
 FIGURES = (
     "db_gain", "da0_gain", "cos_correction_b", "cos_correction_b_zeroed", "bias_norm", "correction_norm"
 )  # fmt: skip
-
-
-def _stats(xs) -> dict:
-    a = np.asarray([x for x in xs if np.isfinite(x)], np.float64)
-    if a.size == 0:
-        return {"mean": float("nan"), "sem": float("nan"), "n": 0}
-    sem = float(a.std(ddof=1) / np.sqrt(a.size)) if a.size > 1 else 0.0
-    return {"mean": float(a.mean()), "sem": sem, "n": int(a.size)}
 
 
 def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
@@ -81,7 +73,7 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
         with torch.no_grad():
             act = built.runner.get_inference_policy(device=device)(obs)
             obs, _, _, _ = env.step(act)
-    out = {k: _stats(v) for k, v in rows.items()}
+    out = {k: mean_sem(v) for k, v in rows.items()}
     out.update(
         method=built.cfg.method, guidance=built.cfg.guidance, iterations=int(infos.get("next_iter", 0)),
         states=envs * steps, states_with_bias=active,

@@ -246,28 +246,34 @@ def dummy_inputs(mod: DeployedPolicy, n: int = 2) -> tuple[torch.Tensor, torch.T
     return torch.zeros(n, sum(mod.sizes)), torch.zeros(n, getattr(mod, "K", 8), mod.A)
 
 
-def export_policy(actor, out_dir: str, *, onnx: bool = True) -> dict[str, str]:
-    """Write ``policy.pt`` (TorchScript) and ``policy.onnx`` (opset 18) with the guidance inside."""
-    mod = deployment_module(actor)
-    traced = trace(mod)
+def _write_exports(mod: nn.Module, ts, inputs: tuple, names: list[str], out_dir: str, onnx: bool) -> dict:
+    """``policy.pt`` (the TorchScript module ``ts``) and, with ``onnx``, ``policy.onnx`` (opset 18) of ``mod``
+    traced on ``inputs`` (named ``names``, the env count dynamic), each written atomically."""
     paths = {"torchscript": os.path.join(out_dir, "policy.pt")}
-    _atomic(paths["torchscript"], lambda p: traced.save(p))
+    _atomic(paths["torchscript"], lambda p: ts.save(p))
     if onnx:
         paths["onnx"] = os.path.join(out_dir, "policy.onnx")
+        axes = {k: {0: "num_envs"} for k in (*names, "actions")}
         _atomic(
             paths["onnx"],
             lambda p: torch.onnx.export(
                 mod,
-                dummy_inputs(mod),
+                inputs,
                 p,
-                input_names=["obs", "xi"],
+                input_names=names,
                 output_names=["actions"],
                 opset_version=18,
                 dynamo=False,
-                dynamic_axes={"obs": {0: "num_envs"}, "xi": {0: "num_envs"}, "actions": {0: "num_envs"}},
+                dynamic_axes=axes,
             ),
         )
     return paths
+
+
+def export_policy(actor, out_dir: str, *, onnx: bool = True) -> dict[str, str]:
+    """Write ``policy.pt`` (TorchScript) and ``policy.onnx`` (opset 18) with the guidance inside."""
+    mod = deployment_module(actor)
+    return _write_exports(mod, trace(mod), dummy_inputs(mod), ["obs", "xi"], out_dir, onnx)
 
 
 class _ClippedMLP(nn.Module):
@@ -287,23 +293,5 @@ def export_mlp_policy(actor, out_dir: str, *, onnx: bool = True) -> dict[str, st
     Input obs [N, F] (the actor's ``obs_groups`` concatenated), output the executed action clip(mean) [N, A].
     """
     mod = _ClippedMLP(copy.deepcopy(actor).cpu().as_jit()).eval()
-    n_in = int(actor.obs_dim)
-    scripted = torch.jit.script(mod)
-    paths = {"torchscript": os.path.join(out_dir, "policy.pt")}
-    _atomic(paths["torchscript"], lambda p: scripted.save(p))
-    if onnx:
-        paths["onnx"] = os.path.join(out_dir, "policy.onnx")
-        _atomic(
-            paths["onnx"],
-            lambda p: torch.onnx.export(
-                mod,
-                (torch.zeros(2, n_in),),
-                p,
-                input_names=["obs"],
-                output_names=["actions"],
-                opset_version=18,
-                dynamo=False,
-                dynamic_axes={"obs": {0: "num_envs"}, "actions": {0: "num_envs"}},
-            ),
-        )
-    return paths
+    inputs = (torch.zeros(2, int(actor.obs_dim)),)
+    return _write_exports(mod, torch.jit.script(mod), inputs, ["obs"], out_dir, onnx)
