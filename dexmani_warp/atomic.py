@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -56,6 +57,19 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     """Write ``text`` (UTF-8) to ``path`` atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def atomic_replace_block(path: str | os.PathLike, begin: str, end: str, body: str) -> None:
+    """Replace the text between the marker lines ``begin`` and ``end`` of ``path`` (a generated block of a
+    document) by ``body``, markers kept, atomically. ValueError naming the file when a marker is missing."""
+    path = Path(path)
+    text = path.read_text()
+    if begin not in text or end not in text:
+        raise ValueError(f"{path}: missing the markers {begin!r} / {end!r}")
+    block = f"{begin}\n\n{body}\n{end}"
+    atomic_write_text(
+        path, re.sub(re.escape(begin) + r".*?" + re.escape(end), lambda _: block, text, flags=re.S)
+    )
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

@@ -8,13 +8,12 @@ the catalogue tables in ``docs/objects.md``. Stale ``.usda`` files in the split 
 from __future__ import annotations
 
 import argparse
-import re
 import sys
 from pathlib import Path
 
 from tqdm import tqdm
 
-from dexmani_warp.atomic import atomic_write_text
+from dexmani_warp.atomic import atomic_replace_block
 from dexmani_warp.cli import run_main
 
 from . import caps, faucets, rotate
@@ -82,12 +81,7 @@ def render_catalogue(manifests: dict) -> str:
 
 def update_docs(manifests: dict, docs: Path = DOCS) -> None:
     """Replace the text between the catalogue markers of ``docs`` (atomic write)."""
-    text = docs.read_text()
-    if BEGIN not in text or END not in text:
-        raise ValueError(f"{docs}: missing the markers {BEGIN!r} / {END!r}")
-    body = f"{BEGIN}\n\n{render_catalogue(manifests)}\n{END}"
-    text = re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda _: body, text, flags=re.S)
-    atomic_write_text(docs, text)
+    atomic_replace_block(docs, BEGIN, END, render_catalogue(manifests))
 
 
 def main(argv=None) -> None:

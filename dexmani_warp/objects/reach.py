@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import re
 import sys
 from dataclasses import dataclass
 from functools import lru_cache
@@ -221,15 +220,9 @@ def render_table(hands) -> str:
 
 def update_docs(table: str, docs: Path = DOCS) -> None:
     """Replace the text between the reach markers of ``docs`` (atomic write)."""
-    from dexmani_warp.atomic import atomic_write_text
+    from dexmani_warp.atomic import atomic_replace_block
 
-    text = docs.read_text()
-    if BEGIN not in text or END not in text:
-        raise ValueError(f"{docs}: missing the markers {BEGIN!r} / {END!r}")
-    body = f"{BEGIN}\n\n{table}\n\n{END}"
-    atomic_write_text(
-        docs, re.sub(re.escape(BEGIN) + r".*?" + re.escape(END), lambda _: body, text, flags=re.S)
-    )
+    atomic_replace_block(docs, BEGIN, END, f"{table}\n")
 
 
 def main(argv=None) -> int:
