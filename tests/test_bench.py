@@ -1,24 +1,16 @@
 """The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print)."""
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
 
 import pytest
+from script_loader import load_script
 
 BENCH = Path(__file__).resolve().parents[1] / "bench"
 
 
 def _load(name: str):
-    sys.path.insert(0, str(BENCH))  # the scripts import bench/timing.py as a sibling module
-    try:
-        spec = importlib.util.spec_from_file_location(f"bench_{name}", BENCH / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(mod)
-        return mod
-    finally:
-        sys.path.remove(str(BENCH))
+    return load_script(BENCH / f"{name}.py")
 
 
 def test_sim_profile_reports_every_part(capsys):
@@ -204,8 +196,6 @@ def test_human_pace_reports_switches_and_fixed_windows(tmp_path, capsys):
 
 def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     """Train DexMani one tiny iteration, then the probe reports the residual's response to b."""
-    import importlib.util
-
     from dexmani_warp.prior.config import make_config
     from dexmani_warp.prior.frozen import export_frozen
     from dexmani_warp.prior.model import PriorModel
@@ -214,10 +204,7 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
                       decoder_heads=2, context_hidden=32, energy_hidden=32)  # fmt: skip
     prior = tmp_path / "p.pt"
     export_frozen(PriorModel(cfg), prior)
-    spec = importlib.util.spec_from_file_location("run_for_usage", BENCH.parent / "train" / "run.py")
-    run = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = run
-    spec.loader.exec_module(run)
+    run = load_script("train/run.py")
     out = tmp_path / "run"
     tiny = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--iterations", "1"]
     tiny += ["--episode-length", "6"]

@@ -1,6 +1,5 @@
 """train/evaluate.py: exact episodes per object, unbiased quotas, statistics, a tiny checkpoint's JSON."""
 
-import importlib.util
 import itertools
 import json
 import math
@@ -12,6 +11,7 @@ import types
 import numpy as np
 import pytest
 import torch
+from script_loader import load_script
 
 torch.set_num_threads(1)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -22,11 +22,7 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 
 def _load(name: str):
-    spec = importlib.util.spec_from_file_location(f"dexmani_train_{name}_test", ROOT / "train" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(f"train/{name}.py")
 
 
 @pytest.fixture(autouse=True)

@@ -1,6 +1,5 @@
 """train/experiments.py: grids, the printed commands, skip / resume / evaluate-only with a mocked run.py."""
 
-import importlib.util
 import json
 import pathlib
 import sys
@@ -8,19 +7,14 @@ import threading
 
 import pytest
 import torch
+from script_loader import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SMALL = ["--seeds", "1", "--budget", "1000", "--preset", "cpu", "--num-envs", "2", "--device", "cpu"]
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location(
-        "dexmani_train_experiments_test", ROOT / "train" / "experiments.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("train/experiments.py")
 
 
 @pytest.fixture

@@ -16,6 +16,7 @@ import subprocess
 import sys
 
 import pytest
+from script_loader import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -206,7 +207,6 @@ def test_a_read_only_output_folder_is_refused_before_any_work(tmp_path):
 
 def test_a_training_run_killed_between_checkpoints_resumes(tmp_path, monkeypatch):
     """SIGKILL of train/run.py after some checkpoints: --resume continues at the last one, same curve."""
-    import importlib.util
     import json
     import time
 
@@ -244,10 +244,7 @@ def test_a_training_run_killed_between_checkpoints_resumes(tmp_path, monkeypatch
     assert proc.returncode == -signal.SIGKILL
     n = read_checkpoint(out / "checkpoint.pt")["infos"]["next_iter"]
     assert n >= 2
-    spec = importlib.util.spec_from_file_location("dexmani_train_run_faults", ROOT / "train" / "run.py")
-    run = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = run
-    spec.loader.exec_module(run)
+    run = load_script("train/run.py")
     for k in ("RANK", "LOCAL_RANK", "WORLD_SIZE"):
         monkeypatch.delenv(k, raising=False)
     assert run.main([*tiny, "--iterations", "1", "--resume"]) == 0  # one more

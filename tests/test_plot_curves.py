@@ -1,21 +1,17 @@
 """train/plot_curves.py: curve.json and curve.csv inputs, PNG output, clear error for a missing run."""
 
-import importlib.util
 import json
 import math
 import os
 
 import pytest
+from script_loader import load_script
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def _load():
-    path = os.path.join(ROOT, "train", "plot_curves.py")
-    spec = importlib.util.spec_from_file_location("plot_curves", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("train/plot_curves.py")
 
 
 def test_json_and_csv_curves_plot(tmp_path):

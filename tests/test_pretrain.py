@@ -1,15 +1,14 @@
 """train/pretrain.py on recordings: a bad one stops the run by name (or is skipped and listed); run folders
 are refused without --resume / --overwrite and not left behind by a run that failed."""
 
-import importlib.util
 import pathlib
 import shutil
-import sys
 
 import h5py
 import numpy as np
 import pytest
 import torch
+from script_loader import load_script
 
 from dexmani_warp.cli import run_main
 from dexmani_warp.human.dataset import HumanWindowDataset
@@ -27,11 +26,7 @@ def _single_process(monkeypatch):
 
 
 def _pretrain():
-    spec = importlib.util.spec_from_file_location("dexmani_train_pretrain", ROOT / "train" / "pretrain.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("train/pretrain.py")
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,6 @@
 """train/record.py: a checkpoint (made without training) becomes a playable video with the expected frame
 count (mp4 through opencv, GIF through Pillow), from the viewer camera; train/run.py --video records one."""
 
-import importlib.util
 import pathlib
 import sys
 
@@ -9,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
+from script_loader import load_script
 
 torch.set_num_threads(1)
 wp.config.quiet = True
@@ -19,22 +19,14 @@ from rl_priors import tiny_frozen_prior  # noqa: E402
 TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-length", "6"]
 
 
-def _load(name: str, path: pathlib.Path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[name] = mod
-    spec.loader.exec_module(mod)
-    return mod
-
-
 @pytest.fixture(scope="module")
 def run():
-    return _load("dexmani_train_run", ROOT / "train" / "run.py")
+    return load_script("train/run.py")
 
 
 @pytest.fixture(scope="module")
 def record(run):
-    return _load("dexmani_train_record", ROOT / "train" / "record.py")
+    return load_script("train/record.py")
 
 
 def save_untrained(run, cfg, path) -> None:

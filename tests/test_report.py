@@ -1,22 +1,17 @@
 """train/report.py on fixture run folders: the paper's table layouts, "not run" cells, figures, same files."""
 
 import csv
-import importlib.util
 import json
 import pathlib
-import sys
 
 import pytest
+from script_loader import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _load(name: str):
-    spec = importlib.util.spec_from_file_location(f"dexmani_train_{name}_rt", ROOT / "train" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(f"train/{name}.py")
 
 
 EV = _load("evaluate")

@@ -1,25 +1,16 @@
 """The measurement record (bench/results.py) and the pages generated from it (bench/report_benchmarks.py)."""
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
+from script_loader import load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
 
 
 def _load(name: str):
-    sys.path.insert(0, str(BENCH))  # the scripts import their siblings (results.py) as top-level modules
-    try:
-        spec = importlib.util.spec_from_file_location(name, BENCH / f"{name}.py")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
-        return mod
-    finally:
-        sys.path.remove(str(BENCH))
+    return load_script(f"bench/{name}.py", name)
 
 
 R = _load("results")

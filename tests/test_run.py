@@ -1,6 +1,5 @@
 """train/run.py end to end on CPU: PPO and DexMani runs, resume, evaluation, method errors, 2-process gloo."""
 
-import importlib.util
 import json
 import os
 import pathlib
@@ -11,6 +10,7 @@ import types
 
 import pytest
 import torch
+from script_loader import load_script
 
 torch.set_num_threads(1)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -24,11 +24,7 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 
 def _load():
-    spec = importlib.util.spec_from_file_location("dexmani_train_run", RUN)
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod  # dataclasses resolve their module by name
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(RUN)
 
 
 def _tiny_prior(path, variant: str = "dexmani") -> str:

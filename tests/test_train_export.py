@@ -1,12 +1,12 @@
 """train/export.py: a checkpoint alone rebuilds and exports its policy (PPO: an MLP; DexMani: guidance)."""
 
-import importlib.util
 import json
 import pathlib
 import sys
 
 import pytest
 import torch
+from script_loader import load_script
 
 torch.set_num_threads(1)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -20,11 +20,7 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location(f"dexmani_train_{name}", ROOT / "train" / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = mod
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script(f"train/{name}.py")
 
 
 @pytest.fixture(autouse=True)

@@ -2,16 +2,15 @@
 bad input stops with an error naming the file and leaves the objects folder byte for byte as it was."""
 
 import hashlib
-import importlib.util
 import json
 import pathlib
-import sys
 
 import numpy as np
 import pytest
 import torch
 import trimesh
 import warp as wp
+from script_loader import load_script
 
 from dexmani_warp.objects import add
 from dexmani_warp.objects.loader import load_manifest
@@ -150,10 +149,7 @@ def test_errors_leave_the_folder_unchanged(meshes, tmp_path):
 
 
 def _run_py():
-    spec = importlib.util.spec_from_file_location("dexmani_train_run", ROOT / "train" / "run.py")
-    mod = sys.modules[spec.name] = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return load_script("train/run.py")
 
 
 @pytest.mark.slow

@@ -1,6 +1,7 @@
 import math
 
 import torch
+from script_loader import load_script
 
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
 from dexmani_warp.prior.model import PriorModel
@@ -34,17 +35,6 @@ def test_evaluate_metrics(tiny):
     assert "rank_acc" not in m_vt and m_vt["frames"] == 16
 
 
-def _load_script(rel):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).parents[2] / rel
-    spec = importlib.util.spec_from_file_location(path.stem, path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_evaluate_cli_and_bench_smoke(tiny, tmp_path, capsys):
     import json
 
@@ -52,10 +42,10 @@ def test_evaluate_cli_and_bench_smoke(tiny, tmp_path, capsys):
 
     export_frozen(PriorModel(tiny("dexmani")), tmp_path / "frozen.pt")
     assert (
-        _load_script("train/evaluate_prior.py").main([str(tmp_path / "frozen.pt"), "--synthetic", "32"]) == 0
+        load_script("train/evaluate_prior.py").main([str(tmp_path / "frozen.pt"), "--synthetic", "32"]) == 0
     )
     report = json.loads((tmp_path / "eval.json").read_text())
     assert report["variant"] == "dexmani" and (tmp_path / "landscape.png").stat().st_size > 1000
-    assert _load_script("bench/prior.py").main(["--tiny", "--json"]) == 0
+    assert load_script("bench/prior.py").main(["--tiny", "--json"]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
     assert json.loads(line)["encode_ms"] > 0

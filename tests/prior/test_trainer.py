@@ -2,6 +2,7 @@ import json
 
 import pytest
 import torch
+from script_loader import load_script
 
 from dexmani_warp.prior.frozen import load_frozen_prior
 from dexmani_warp.prior.synthetic import SyntheticWindows
@@ -39,14 +40,7 @@ def test_train_budget_resume_and_export(tiny, tmp_path):
 
 
 def test_pretrain_cli_synthetic(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
-
-    spec = importlib.util.spec_from_file_location(
-        "pretrain", Path(__file__).parents[2] / "train" / "pretrain.py"
-    )
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = load_script("train/pretrain.py")
     rc = mod.main(
         [
             "--variant",

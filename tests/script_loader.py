@@ -1,0 +1,40 @@
+"""Import the project's scripts (``train/*.py``, ``bench/*.py``, ``docs/*.py``) in tests.
+
+The scripts are not a package: each is run as ``python train/run.py``. Tests import one by path, under a
+name of its own, with its folder on ``sys.path`` while it loads (the bench scripts import their siblings, such
+as ``bench/timing.py``, as top-level modules) and registered in ``sys.modules`` (dataclasses look their module
+up by name). Each call returns a fresh module, so one test's changes to module state do not leak into
+another's.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script(path: str | Path, name: str | None = None) -> ModuleType:
+    """Load the script at ``path`` (absolute, or relative to the repository root) as a new module.
+
+    ``name`` defaults to ``script_<folder>_<stem>``, e.g. ``script_train_run`` for ``train/run.py``.
+    """
+    path = Path(path)
+    if not path.is_absolute():
+        path = ROOT / path
+    if not path.is_file():
+        raise FileNotFoundError(f"no script at {path}")
+    name = name or f"script_{path.parent.name}_{path.stem}"
+    folder = str(path.parent)
+    sys.path.insert(0, folder)
+    try:
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+        return mod
+    finally:
+        sys.path.remove(folder)
