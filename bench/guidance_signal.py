@@ -72,11 +72,8 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(spearmanr(x, y).statistic)
 
 
-def load_policy(checkpoint: str, env, device: str):
-    """Mean action of a PPO checkpoint (``train/run.py``'s checkpoint.pt) on ``env``'s observations (its
-    actor only: the probe's env may give the critic other inputs than training did)."""
-    from rsl_rl.runners import OnPolicyRunner
-
+def checkpoint_cfg(checkpoint: str, device: str):
+    """-> (BuildCfg, checkpoint dict) of a PPO checkpoint (``train/run.py``'s checkpoint.pt)."""
     from dexmani_warp.rl.build import checkpoint_build_cfg
     from dexmani_warp.rl.runner import read_checkpoint
 
@@ -84,9 +81,33 @@ def load_policy(checkpoint: str, env, device: str):
     cfg = checkpoint_build_cfg(checkpoint, ckpt.get("infos") or {}, device=device)
     if cfg.method != "ppo":
         raise ValueError(f"--checkpoint {checkpoint}: a {cfg.method} checkpoint (the probe takes PPO states)")
+    return cfg, ckpt
+
+
+def load_policy(cfg, ckpt: dict, env, device: str):
+    """Mean action of a PPO checkpoint on ``env``'s observations (its actor only: the probe's env may give
+    the critic other inputs than training did)."""
+    from rsl_rl.runners import OnPolicyRunner
+
     runner = OnPolicyRunner(env, cfg.ppo().to_runner_cfg(run_name="probe"), log_dir=None, device=device)
     runner.alg.load(ckpt, {"actor": True}, True)
     return runner.get_inference_policy(device=device)
+
+
+def resolve_source(args) -> tuple:
+    """The probe's task, hand and env settings: a checkpoint's own (its protocol, env and sim overrides),
+    or ``--task`` / ``--hand`` / ``--protocol`` (cap, leap, default) for random actions. -> (cfg, ckpt)."""
+    if not args.checkpoint:
+        args.task, args.hand = args.task or "cap", args.hand or "leap"
+        args.protocol = args.protocol or "default"
+        return None, None
+    cfg, ckpt = checkpoint_cfg(args.checkpoint, args.device)
+    for name in ("task", "hand", "protocol"):
+        given, trained = getattr(args, name), getattr(cfg, name)
+        if given is not None and given != trained:
+            raise ValueError(f"--{name} {given}: the checkpoint {args.checkpoint} was trained with {trained}")
+        setattr(args, name, trained)
+    return cfg, ckpt
 
 
 @torch.inference_mode()
@@ -104,7 +125,8 @@ def probe(args) -> dict:
     S, N = args.states, args.states * C
     from dexmani_warp.tasks.cfg import task_overrides
 
-    kw = task_overrides([], args.protocol)
+    cfg, ckpt = resolve_source(args)
+    kw = cfg.env_overrides() if cfg is not None else task_overrides([], args.protocol)
     kw["obs"] = ObsCfg(**{**vars(kw.get("obs", ObsCfg())), "tactile_model": args.tactile_model})
     env = make_env(args.task, args.hand, N, device, seed=args.seed, **kw)
     prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
@@ -113,7 +135,7 @@ def probe(args) -> dict:
     greedy = Guidance(GuidanceConfig(mode="greedy-m", seed=args.seed), None, guid.kinematics,
                       guid.action_to_target)  # fmt: skip
     A = env.num_actions
-    policy = load_policy(args.checkpoint, env, device) if args.checkpoint else None
+    policy = load_policy(cfg, ckpt, env, device) if cfg is not None else None
     gen = torch.Generator(device=device).manual_seed(args.seed)
 
     def act(obs) -> torch.Tensor:
@@ -196,11 +218,13 @@ def main(argv=None) -> int:
     src.add_argument("--checkpoint", help="PPO checkpoint.pt whose mean action makes the states")
     src.add_argument("--random", action="store_true", help="states from random actions N(0, --action-std)")
     ap.add_argument("--action-std", type=float, default=0.8, help="std of --random actions (0.8)")
-    ap.add_argument("--task", default="cap", choices=("cap", "rotate", "faucet"))
-    ap.add_argument("--hand", default="leap")
+    ap.add_argument("--task", default=None, choices=("cap", "rotate", "faucet"),
+                    help="task (default: the checkpoint's, else cap)")  # fmt: skip
+    ap.add_argument("--hand", default=None, help="hand (default: the checkpoint's, else leap)")
     ap.add_argument("--prior", default=None, help="frozen dexmani prior (default: the shipped one)")
     ap.add_argument("--tactile-model", default="proportional", choices=("proportional", "literal"))
-    ap.add_argument("--protocol", default="default", help="task protocol of the probe's env (tasks.cfg)")
+    ap.add_argument("--protocol", default=None,
+                    help="task protocol (tasks.cfg; default: the checkpoint's, else default)")  # fmt: skip
     ap.add_argument("--states", type=int, default=512, help="states probed (x 9 worlds)")
     ap.add_argument("--warmup", type=int, default=60, help="control steps before the probe")
     ap.add_argument("--k-steps", type=int, default=2, help="control steps each candidate is held")

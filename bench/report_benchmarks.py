@@ -441,6 +441,14 @@ def sec_simple(found, defaults, base, kind, title, text, cols, key) -> list[str]
     return [f"## {title}", "", text, ""] + table(head, body) + [""]
 
 
+def pm(d: dict, field: str, scale: float, digits: int) -> str:
+    """``d[field]`` ± ``d[field + "_sem"]``, both times ``scale`` ("—" where the probe had no state)."""
+    v, e = d.get(field), d.get(field + "_sem")
+    if v is None:
+        return "—"
+    return f"{num(scale * v, digits)} ± {num(scale * e, digits)}" if e is not None else num(scale * v, digits)
+
+
 def f(field, digits=3):
     return lambda rs: many(rs, field, digits)
 
@@ -608,6 +616,38 @@ def report(found, defaults, base: Path) -> str:
             ("magnitude MAE", f("magnitude_mae")),
         ],
         lambda r: (r.data["variant"], r.gpu, str(r.folder)),
+    )
+    out += sec_simple(
+        found,
+        defaults,
+        base,
+        "guidance_signal",
+        "The guidance's signal on the robot (`bench/guidance_signal.py`)",
+        "Per state with a bias, each of the 9 candidates is held for 2 control steps and the object's turn "
+        "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, and the turn of the candidate each "
+        "score picks minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, random; the oracle "
+        "is the best candidate). Mean ± standard error over states.",
+        [
+            ("task", lambda rs: rs[0].data["task"]),
+            ("states from", lambda rs: rs[0].data["states_from"]),
+            ("prior", lambda rs: Path(rs[0].data["prior"]).name),
+            ("sensor", lambda rs: rs[0].data["tactile_model"]),
+            ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
+            ("Spearman(−E, Δθ)", lambda rs: pm(rs[0].data, "energy_spearman", 1.0, 3)),
+            ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
+            ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
+            ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),
+            ("random gain", lambda rs: pm(rs[0].data, "random_gain_vs_mean", 1e3, 2)),
+            ("oracle gain", lambda rs: pm(rs[0].data, "best_gain_vs_mean", 1e3, 2)),
+            ("b at clip", f("bias_at_clip_share")),
+        ],
+        lambda r: (
+            r.data["task"],
+            r.data["states_from"],
+            Path(r.data["prior"]).name,
+            r.data["tactile_model"],
+            r.gpu,
+        ),
     )
     out += sec_train(found, defaults, base)
     out += sec_simple(

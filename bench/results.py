@@ -42,6 +42,7 @@ KINDS = {
     "sim_profile": "where a control step goes (bench/sim_profile.py, bench/trace_summary.py)",
     "contact_peaks": "contacts and constraint rows per world (bench/contact_peaks.py)",
     "guidance": "guidance, vision and iteration time (bench/guidance.py)",
+    "guidance_signal": "does the guidance's pick turn the object (bench/guidance_signal.py)",
     "kernels": "manipulability kernels (bench/manipulability_kernels.py)",
     "prior_cost": "prior pretraining and encoding cost (bench/prior.py)",
     "prior_pretrain": "prior pretraining runs (train/pretrain.py)",

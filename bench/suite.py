@@ -5,6 +5,8 @@
     python bench/suite.py accuracy              # the dt check at scale (256 worlds, 100 steps, 1/960 ref)
     python bench/suite.py profile               # step profile + kernel trace, guidance, vision, kernels
     python bench/suite.py train                 # PPO (86 iterations) and DexMani (30) on LEAP + cap
+    python bench/suite.py signal                # the guidance's signal on LEAP + cap, rotate, faucet
+    python bench/suite.py signal --checkpoint runs/cap_leap_ppo/checkpoint.pt --prior runs/prior/frozen.pt
     python bench/suite.py all --out results/2026-12-20_h100_all
     python bench/suite.py throughput --sim njmax=200 tolerance=1e-6      # the same steps on other settings
     python bench/suite.py throughput --device cpu --tiny                 # a CPU smoke run (seconds)
@@ -36,7 +38,7 @@ import results as R
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-PRESETS = ("throughput", "grid", "accuracy", "profile", "train")
+PRESETS = ("throughput", "grid", "accuracy", "profile", "train", "signal")
 LOG_LIMIT = 64_000  # bytes of a step's log kept beside its result.json (the tail, when longer)
 # Warp's start-up block and per-module load lines: thousands of lines that say nothing about the figures
 NOISE = re.compile(
@@ -331,6 +333,35 @@ def parse_peaks(step: Step, text: str, folder: Path, args) -> list[dict]:
     return rows
 
 
+SIGNAL_SCORES = ("energy", "energy_flipped_d", "greedy_m", "random")
+
+
+def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
+    """One row: the probe's settings and, per score, Spearman(-S, Δθ) and the gain of its pick [rad]."""
+    j = json.loads((folder / "signal.json").read_text())
+    s = j["settings"]
+    row = {
+        "task": s["task"],
+        "hand": s["hand"],
+        "protocol": s["protocol"],
+        "states_from": "checkpoint" if s.get("checkpoint") else f"random (std {s['action_std']})",
+        "prior": s["prior"],
+        "tactile_model": s["tactile_model"],
+        "states": j["states"],
+        "states_used": j["states_used"],
+        "active_share": j["active_share"],
+        "bias_at_clip_share": j["bias_at_clip_share"],
+        "phantom_rate": j["phantom_rate"],
+        "spread": j["spread"]["mean"],
+        "best_gain_vs_mean": j["best_gain_vs_mean"]["mean"],
+    }
+    for k in SIGNAL_SCORES:
+        for f in ("spearman", "gain_vs_mean", "gain_vs_a0"):
+            row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
+            row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
+    return [row]
+
+
 def parse_train(step: Step, text: str, folder: Path, args) -> list[dict]:
     run = Path(step.argv[step.argv.index("--out") + 1])
     run = run if run.is_absolute() else ROOT / run
@@ -611,6 +642,35 @@ def steps_of(preset: str, a) -> list[Step]:
                 parse_train,
             ),
         ]
+    if preset == "signal":
+        size = ["--states", "2", "--warmup", "8"] if tiny else ["--states", "512"]
+        probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
+        probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
+        proto = ["--protocol", a.protocol] if a.protocol else []
+        out = [
+            Step(
+                f"random_{t}",
+                "guidance_signal",
+                f"the guidance's signal on LEAP + {t}, states from random actions",
+                [*probe, "--random", "--task", t, "--hand", "leap", *proto],
+                parse_signal,
+                files={"signal.json": "the probe's figures (mean, sem, n)"},
+            )
+            for t in (("cap",) if tiny else ("cap", "rotate", "faucet"))
+        ]
+        if a.checkpoint:
+            out.insert(
+                0,
+                Step(
+                    "checkpoint",
+                    "guidance_signal",
+                    f"the guidance's signal on the states of {a.checkpoint}",
+                    [*probe, "--checkpoint", a.checkpoint],
+                    parse_signal,
+                    files={"signal.json": "the probe's figures (mean, sem, n)"},
+                ),
+            )
+        return out
     raise ValueError(f"preset: expected one of {PRESETS} or all, got {preset!r}")
 
 
@@ -726,6 +786,13 @@ def main(argv=None) -> int:
         "--keep-traces", action="store_true", help="keep the profile step's Chrome trace (megabytes)"
     )
     p.add_argument("--verbose", action="store_true", help="print every line of the steps' output")
+    sig = p.add_argument_group("signal preset")
+    sig.add_argument("--checkpoint", default=None, help="also probe the states of this PPO checkpoint.pt")
+    sig.add_argument("--prior", default=None, help="frozen dexmani prior (default: the shipped one)")
+    sig.add_argument(
+        "--tactile-model", default="proportional", choices=("proportional", "literal"), help="sensor model"
+    )
+    sig.add_argument("--protocol", default=None, help="task protocol of the random-action steps")
     a = p.parse_args(argv)
     import torch
 
@@ -733,6 +800,9 @@ def main(argv=None) -> int:
     if a.device.startswith("cuda") and not torch.cuda.is_available():
         p.error(f"--device {a.device}: torch sees no CUDA device (use --device cpu --tiny for a smoke run)")
     R.sim_resolved(a.sim)  # a bad --sim stops here, naming the field, before any step runs
+    for opt in ("checkpoint", "prior"):
+        if getattr(a, opt) and not Path(getattr(a, opt)).is_file():
+            p.error(f"--{opt} {getattr(a, opt)}: no such file")
     env = {"device": R.device_info(a.device), "versions": R.versions(), "commit": R.git_commit(ROOT)}
     out = Path(a.out) if a.out else ROOT / "results" / f"{R.now()[0]}_{env['device']['gpu']}_{a.preset}"
     a.work = a.work or str(Path("runs") / "suite" / out.name)  # relative: the steps run in this checkout

@@ -1,6 +1,7 @@
 """The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print)."""
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -180,6 +181,19 @@ def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
     for k in mod.FIGURES:
         assert set(res[k]) == {"mean", "sem", "n"}
     assert res["energy_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
+    # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
+    suite = load_script("bench/suite.py", "suite")
+    R = sys.modules["results"]
+    (row,) = suite.parse_signal(None, "", tmp_path, None)
+    assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.1)")
+    assert row["states_used"] == res["states_used"] and "energy_spearman_sem" in row
+    result = {"schema": R.SCHEMA, "kind": "guidance_signal", "topic": "t", "date": "2026-12-16",
+              "commit": None, "device": R.device_info("cpu"), "versions": {}, "command": ["c"],
+              "settings": {}, "figures": [row]}  # fmt: skip
+    R.write(tmp_path / "m", result)
+    report = load_script("bench/report_benchmarks.py").report
+    page = report(R.load_all(tmp_path), R.sim_defaults(), tmp_path)
+    assert "The guidance's signal on the robot" in page and "| cap | random (std 0.1) |" in page
 
 
 def test_human_pace_reports_switches_and_fixed_windows(tmp_path, capsys):
@@ -215,3 +229,31 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     assert res["method"] == "dexmani" and res["states"] == 6
     assert set(res["db_gain"]) == {"mean", "sem", "n"}
     assert res["std_residual"] > 0
+
+
+def test_guidance_signal_takes_task_hand_and_protocol_from_the_checkpoint(tmp_path):
+    """A PPO checkpoint decides the probe's env (a cap checkpoint cannot drive the rotate task); an option
+    that disagrees with it is refused by name."""
+    import argparse
+
+    import torch
+
+    from dexmani_warp.rl.build import BuildCfg
+
+    mod = _load("guidance_signal")
+    ck = tmp_path / "checkpoint.pt"
+    cfg = BuildCfg(task="rotate", hand="allegro", protocol="paper", env=["reset.joint_noise=0.2"])
+    torch.save({"actor_state_dict": {}, "infos": {"build": cfg.to_dict()}}, ck)
+
+    def args(**kw):
+        return argparse.Namespace(**{"checkpoint": str(ck), "task": None, "hand": None, "protocol": None,
+                                     "device": "cpu", **kw})  # fmt: skip
+
+    a = args()
+    got, _ = mod.resolve_source(a)
+    assert (a.task, a.hand, a.protocol) == ("rotate", "allegro", "paper") and got.env == cfg.env
+    with pytest.raises(ValueError, match="--task cap: the checkpoint .* was trained with rotate"):
+        mod.resolve_source(args(task="cap"))
+    a = args(checkpoint=None)
+    assert mod.resolve_source(a) == (None, None)
+    assert (a.task, a.hand, a.protocol) == ("cap", "leap", "default")
