@@ -643,7 +643,7 @@ def steps_of(preset: str, a) -> list[Step]:
             ),
         ]
     if preset == "signal":
-        size = ["--states", "2", "--warmup", "8"] if tiny else ["--states", "512"]
+        size = ["--states", "2", "--warmup", "8"] if tiny else ["--states", str(a.states)]
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
         proto = ["--protocol", a.protocol] if a.protocol else []
@@ -793,6 +793,7 @@ def main(argv=None) -> int:
         "--tactile-model", default="proportional", choices=("proportional", "literal"), help="sensor model"
     )
     sig.add_argument("--protocol", default=None, help="task protocol of the random-action steps")
+    sig.add_argument("--states", type=int, default=512, help="states per probe (x 9 worlds; --tiny: 2)")
     a = p.parse_args(argv)
     import torch
 
