@@ -647,12 +647,13 @@ def steps_of(preset: str, a) -> list[Step]:
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
         proto = ["--protocol", a.protocol] if a.protocol else []
+        rand = ["--random", "--action-std", str(a.action_std)]
         out = [
             Step(
                 f"random_{t}",
                 "guidance_signal",
                 f"the guidance's signal on LEAP + {t}, states from random actions",
-                [*probe, "--random", "--task", t, "--hand", "leap", *proto],
+                [*probe, *rand, "--task", t, "--hand", "leap", *proto],
                 parse_signal,
                 files={"signal.json": "the probe's figures (mean, sem, n)"},
             )
@@ -794,6 +795,7 @@ def main(argv=None) -> int:
     )
     sig.add_argument("--protocol", default=None, help="task protocol of the random-action steps")
     sig.add_argument("--states", type=int, default=512, help="states per probe (x 9 worlds; --tiny: 2)")
+    sig.add_argument("--action-std", type=float, default=0.8, help="std of the random actions")
     a = p.parse_args(argv)
     import torch
 

@@ -130,13 +130,14 @@ def test_tables_with_repeated_headers_keep_every_column():
 def test_signal_preset_probes_three_tasks_and_a_checkpoint(tmp_path):
     ck = tmp_path / "checkpoint.pt"
     a = argparse.Namespace(tiny=False, device="cuda", sim=[], checkpoint=str(ck), prior="p.pt",
-                           tactile_model="literal", protocol="paper", states=64)  # fmt: skip
+                           tactile_model="literal", protocol="paper", states=64, action_std=0.3)  # fmt: skip
     steps = SUITE.steps_of("signal", a)
     assert [s.name for s in steps] == ["checkpoint", "random_cap", "random_rotate", "random_faucet"]
     assert all(s.kind == "guidance_signal" and "--prior" in s.argv for s in steps)
     assert all(s.argv[s.argv.index("--states") + 1] == "64" for s in steps)
     assert steps[0].argv[-2:] == ["--checkpoint", str(ck)] and "--protocol" not in steps[0].argv
-    assert steps[2].argv[-7:] == ["--random", "--task", "rotate", "--hand", "leap", "--protocol", "paper"]
+    rand = ["--random", "--action-std", "0.3", "--task", "rotate", "--hand", "leap", "--protocol", "paper"]
+    assert steps[2].argv[-9:] == rand
     out = tmp_path / "o"
     with pytest.raises(SystemExit):  # a checkpoint that is not there stops the suite before any step
         SUITE.main(["signal", "--device", "cpu", "--tiny", "--out", str(out), "--checkpoint", str(ck)])
