@@ -64,6 +64,14 @@ def replicate_states(env, wenv, src: torch.Tensor, dst: torch.Tensor) -> None:
             v[dst] = v[src]
 
 
+def file_sha256(path: str) -> str:
+    """Hex SHA-256 of a file: which prior was probed, whatever its name."""
+    import hashlib
+
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
 def _spearman(x: np.ndarray, y: np.ndarray) -> float:
     from scipy.stats import spearmanr
 
@@ -245,7 +253,8 @@ def main(argv=None) -> int:
 
     dev = torch.cuda.get_device_name() if str(args.device).startswith("cuda") else "cpu"
     meta = {"device": dev, "torch": torch.__version__, "warp": wp.__version__, "newton": newton.__version__,
-            "settings": dict(vars(args)), "seconds": round(time.time() - t0, 1)}  # fmt: skip
+            "settings": dict(vars(args)), "seconds": round(time.time() - t0, 1),
+            "prior_sha256": file_sha256(args.prior)}  # fmt: skip
     res = {**meta, **res}
     for k in FIGURES:
         r = res[k]

@@ -449,6 +449,12 @@ def pm(d: dict, field: str, scale: float, digits: int) -> str:
     return f"{num(scale * v, digits)} ± {num(scale * e, digits)}" if e is not None else num(scale * v, digits)
 
 
+def prior_name(d: dict) -> str:
+    """A probed prior's file name and the start of its SHA-256 (two priors may share a name)."""
+    sha = d.get("prior_sha256")
+    return f"{Path(d['prior']).name} ({sha[:8]})" if sha else Path(d["prior"]).name
+
+
 def f(field, digits=3):
     return lambda rs: many(rs, field, digits)
 
@@ -630,7 +636,7 @@ def report(found, defaults, base: Path) -> str:
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
-            ("prior", lambda rs: Path(rs[0].data["prior"]).name),
+            ("prior (sha256)", lambda rs: prior_name(rs[0].data)),
             ("sensor", lambda rs: rs[0].data["tactile_model"]),
             ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
             ("Spearman(−E, Δθ)", lambda rs: pm(rs[0].data, "energy_spearman", 1.0, 3)),
@@ -644,7 +650,7 @@ def report(found, defaults, base: Path) -> str:
         lambda r: (
             r.data["task"],
             r.data["states_from"],
-            Path(r.data["prior"]).name,
+            prior_name(r.data),
             r.data["tactile_model"],
             r.gpu,
         ),

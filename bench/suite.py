@@ -346,6 +346,7 @@ def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
         "protocol": s["protocol"],
         "states_from": "checkpoint" if s.get("checkpoint") else f"random (std {s['action_std']})",
         "prior": s["prior"],
+        "prior_sha256": j.get("prior_sha256"),
         "tactile_model": s["tactile_model"],
         "states": j["states"],
         "states_used": j["states_used"],
