@@ -178,6 +178,7 @@ def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
               "--json", str(out)])  # fmt: skip
     res = json.loads(out.read_text())
     assert res["states"] == 2 and 0.0 <= res["active_share"] <= 1.0 and res["phantom_rate"] <= 0.01
+    assert res["prior_sha256"] == mod.file_sha256(res["settings"]["prior"]) and len(res["prior_sha256"]) == 64
     for k in mod.FIGURES:
         assert set(res[k]) == {"mean", "sem", "n"}
     assert res["energy_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
