@@ -649,29 +649,18 @@ def steps_of(preset: str, a) -> list[Step]:
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
         proto = ["--protocol", a.protocol] if a.protocol else []
         rand = ["--random", "--action-std", str(a.action_std)]
-        out = [
-            Step(
-                f"random_{t}",
-                "guidance_signal",
-                f"the guidance's signal on LEAP + {t}, states from random actions",
-                [*probe, *rand, "--task", t, "--hand", "leap", *proto],
-                parse_signal,
-                files={"signal.json": "the probe's figures (mean, sem, n)"},
-            )
+
+        def signal_step(name: str, topic: str, source: list[str]) -> Step:
+            files = {"signal.json": "the probe's figures (mean, sem, n)"}
+            return Step(name, "guidance_signal", topic, [*probe, *source], parse_signal, files=files)
+
+        out = [signal_step("checkpoint", f"the guidance's signal on the states of {a.checkpoint}",
+                           ["--checkpoint", a.checkpoint])] if a.checkpoint else []  # fmt: skip
+        out += [
+            signal_step(f"random_{t}", f"the guidance's signal on LEAP + {t}, states from random actions",
+                        [*rand, "--task", t, "--hand", "leap", *proto])  # fmt: skip
             for t in (("cap",) if tiny else ("cap", "rotate", "faucet"))
         ]
-        if a.checkpoint:
-            out.insert(
-                0,
-                Step(
-                    "checkpoint",
-                    "guidance_signal",
-                    f"the guidance's signal on the states of {a.checkpoint}",
-                    [*probe, "--checkpoint", a.checkpoint],
-                    parse_signal,
-                    files={"signal.json": "the probe's figures (mean, sem, n)"},
-                ),
-            )
         return out
     raise ValueError(f"preset: expected one of {PRESETS} or all, got {preset!r}")
 
