@@ -449,6 +449,12 @@ def pm(d: dict, field: str, scale: float, digits: int) -> str:
     return f"{num(scale * v, digits)} ± {num(scale * e, digits)}" if e is not None else num(scale * v, digits)
 
 
+def links(d: dict) -> str:
+    """Spearman of the energy with -d, another state's z and another state's m_t ("—" where not recorded)."""
+    keys = ("energy_flipped_d_spearman", "energy_other_z_spearman", "energy_other_m_spearman")
+    return " / ".join(num(d[k], 3) if d.get(k) is not None else "—" for k in keys)
+
+
 def prior_name(d: dict) -> str:
     """A probed prior's file name and the start of its SHA-256 (two priors may share a name)."""
     sha = d.get("prior_sha256")
@@ -630,9 +636,11 @@ def report(found, defaults, base: Path) -> str:
         "guidance_signal",
         "The guidance's signal on the robot (`bench/guidance_signal.py`)",
         "Per state with a bias, each of the 9 candidates is held for 2 control steps and the object's turn "
-        "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, and the turn of the candidate each "
-        "score picks minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, random; the oracle "
-        "is the best candidate). Mean ± standard error over states.",
+        "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, the same with one link of the "
+        "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads drops "
+        "the correlation), and the turn of the candidate each score picks minus the candidates' mean [mrad] "
+        "(energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± standard error "
+        "over states.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
@@ -640,6 +648,7 @@ def report(found, defaults, base: Path) -> str:
             ("sensor", lambda rs: rs[0].data["tactile_model"]),
             ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
             ("Spearman(−E, Δθ)", lambda rs: pm(rs[0].data, "energy_spearman", 1.0, 3)),
+            ("with −d / other z / other m", lambda rs: links(rs[0].data)),
             ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
             ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
             ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),

@@ -333,7 +333,9 @@ def parse_peaks(step: Step, text: str, folder: Path, args) -> list[dict]:
     return rows
 
 
-SIGNAL_SCORES = ("energy", "energy_flipped_d", "greedy_m", "random")
+# every score bench/guidance_signal.py computes (its SCORES): the energy, the energy with one link of its
+# context replaced (-d, another state's z, another state's m_t), greedy-M and a random pick
+SIGNAL_SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
 
 
 def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:

@@ -188,6 +188,9 @@ def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
     (row,) = suite.parse_signal(None, "", tmp_path, None)
     assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.1)")
     assert row["states_used"] == res["states_used"] and "energy_spearman_sem" in row
+    assert set(suite.SIGNAL_SCORES) == set(mod.SCORES)  # every score of the probe reaches the record
+    got, want = row["energy_other_m_spearman"], res["energy_other_m_spearman"]["mean"]
+    assert got == want or (got != got and want != want)  # equal, or both NaN (no state had a bias)
     result = {"schema": R.SCHEMA, "kind": "guidance_signal", "topic": "t", "date": "2026-12-16",
               "commit": None, "device": R.device_info("cpu"), "versions": {}, "command": ["c"],
               "settings": {}, "figures": [row]}  # fmt: skip
