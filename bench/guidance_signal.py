@@ -36,6 +36,8 @@ import numpy as np
 import torch
 from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
+from dexmani_warp.prior.frozen import file_sha256
+
 SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
 FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
 FIGURES += ("spread", "best_gain_vs_mean")
@@ -62,14 +64,6 @@ def replicate_states(env, wenv, src: torch.Tensor, dst: torch.Tensor) -> None:
         v = getattr(wenv, name, None)
         if v is not None:
             v[dst] = v[src]
-
-
-def file_sha256(path: str) -> str:
-    """Hex SHA-256 of a file: which prior was probed, whatever its name."""
-    import hashlib
-
-    with open(path, "rb") as f:
-        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 def _spearman(x: np.ndarray, y: np.ndarray) -> float:

@@ -637,10 +637,10 @@ def report(found, defaults, base: Path) -> str:
         "The guidance's signal on the robot (`bench/guidance_signal.py`)",
         "Per state with a bias, each of the 9 candidates is held for 2 control steps and the object's turn "
         "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, the same with one link of the "
-        "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads drops "
-        "the correlation), and the turn of the candidate each score picks minus the candidates' mean [mrad] "
-        "(energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± standard error "
-        "over states.",
+        "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
+        "drops the correlation), and the turn of the candidate each score picks minus the candidates' mean "
+        "[mrad] (energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± "
+        "standard error over states.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),

@@ -9,6 +9,11 @@ Several GPUs (one process each; --batch-size is the global batch, split over the
 
     torchrun --nproc_per_node=4 train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani
 
+The heads alone, over the fixed encoder of an earlier prior (z computed once per window; CPU-sized):
+
+    python train/pretrain.py --variant dexmani --data data/human --out runs/prior/dexmani-heads \\
+        --encoder-from dexmani_warp/prior/pretrained/dexmani.pt
+
 Held-out objects (``--val-objects``, default: the highest ~20% of object ids) are used for evaluation only.
 Writes ``ckpt.pt``, ``frozen.pt`` (what RL loads), ``metrics.json`` and ``tb/`` under ``--out``. An --out
 holding an earlier run is refused unless --resume (continue it) or --overwrite (replace it); one that never
@@ -81,6 +86,14 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--install-default",
         action="store_true",
         help="copy frozen.pt to dexmani_warp/prior/pretrained/<variant>.pt (the prior RL uses by default)",
+    )
+    p.add_argument(
+        "--encoder-from",
+        type=Path,
+        default=None,
+        metavar="FROZEN",
+        help="keep the encoder of this frozen prior fixed and train only the heads, on z computed once per "
+        "window (one process; docs/prior.md)",
     )
     p.add_argument("--no-progress", action="store_true")
     add_debug_flag(p)
@@ -203,6 +216,7 @@ def _pretrain(args, variants: list[str], info: DistInfo, device: str) -> int:
             eval_batches=args.eval_batches or None,
             progress=not args.no_progress,
             dist=info,
+            encoder_from=args.encoder_from,
         )
         t0 = time.monotonic()
         trainer = Trainer(cfg, train, val, run)

@@ -153,7 +153,7 @@ def shard_batches(
     lo, hi = rank * b, (rank + 1) * b
     if world == 1:
         for batch in data.batches(global_batch, device, shuffle=True, generator=generator):
-            if batch["rgb"].shape[0] == global_batch:  # drop a ragged last batch
+            if len(batch["d"]) == global_batch:  # drop a ragged last batch
                 yield batch
         return
     if hasattr(data, "gather"):
@@ -163,7 +163,7 @@ def shard_batches(
             yield data.gather(order[s + lo : s + hi], device)
         return
     for batch in data.batches(global_batch, "cpu", shuffle=True, generator=generator):
-        if batch["rgb"].shape[0] == global_batch:
+        if len(batch["d"]) == global_batch:
             yield {k: v[lo:hi].to(device) for k, v in batch.items()}
 
 

@@ -9,6 +9,7 @@ File format (``torch.save`` of a dict, loaded with ``weights_only=True``)::
 
 from __future__ import annotations
 
+import hashlib
 import os
 import warnings
 from collections import OrderedDict
@@ -33,6 +34,12 @@ MAX_GRAPHS = 4  # captured encoder graphs kept per prior (input buffer sets: tra
 def default_prior_path(variant: str = "dexmani") -> Path:
     """Where ``train/pretrain.py --install-default`` puts the shipped prior of ``variant``."""
     return PRETRAINED_DIR / f"{variant}.pt"
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """SHA-256 of a file (hex): names a prior exactly where two share a file name."""
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
 
 
 def atomic_torch_save(obj, path: str | os.PathLike) -> None:

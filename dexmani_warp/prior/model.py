@@ -92,19 +92,27 @@ class PriorModel(nn.Module):
     def losses(
         self, batch: dict[str, torch.Tensor], generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """Total weighted loss (scalar) and its detached terms / batch metrics for logging."""
+        """Total weighted loss (scalar) and its detached terms / batch metrics for logging.
+
+        A batch with ``z`` (a frozen encoder's output) skips the encoder and the reconstruction terms."""
         cfg, w = self.cfg, self.cfg.weights
-        rgb, tactile = batch["rgb"], batch["tactile"].float()
-        enc = self.encoder(rgb, tactile, mask=True, generator=generator)
-        img_pred, tac_pred = self.decoder(enc)
-        l_img = reconstruction_loss(img_pred, patchify(normalize_rgb(rgb), cfg.patch), enc.masked_v)
-        l_tac = reconstruction_loss(tac_pred, tactile.flatten(1), enc.masked_c)
-        total = w.rec * (w.image * l_img + w.tactile * l_tac)
-        terms = {"rec_image": l_img, "rec_tactile": l_tac}
+        z_given = batch.get("z")  # a frozen encoder's z [B, dim] (cached_z.py): only the heads train
+        if z_given is None:
+            rgb, tactile = batch["rgb"], batch["tactile"].float()
+            enc = self.encoder(rgb, tactile, mask=True, generator=generator)
+            img_pred, tac_pred = self.decoder(enc)
+            l_img = reconstruction_loss(img_pred, patchify(normalize_rgb(rgb), cfg.patch), enc.masked_v)
+            l_tac = reconstruction_loss(tac_pred, tactile.flatten(1), enc.masked_c)
+            total = w.rec * (w.image * l_img + w.tactile * l_tac)
+            terms = {"rec_image": l_img, "rec_tactile": l_tac}
+        else:
+            total, terms = z_given.new_zeros(()), {}
         if self.context is not None:
             tg = select_targets(cfg, batch)
-            # RL encodes unmasked inputs, so by default the heads train on an unmasked pass too
-            z = self.encoder(rgb, tactile).z if cfg.heads_on_unmasked else enc.z
+            if z_given is not None:
+                z = z_given
+            else:  # RL encodes unmasked inputs, so by default the heads train on an unmasked pass too
+                z = self.encoder(rgb, tactile).z if cfg.heads_on_unmasked else enc.z
             h = self.context(z, tg.m, batch["d"])
             valid = tg.valid.float()
             terms["valid_frac"] = valid.mean()

@@ -21,6 +21,7 @@ from tqdm import tqdm
 
 from dexmani_warp.atomic import atomic_write_json
 
+from .cached_z import CachedZWindows, load_encoder
 from .config import PriorConfig
 from .distributed import (
     DistInfo,
@@ -53,6 +54,8 @@ class RunSettings:
     eval_batches: int | None = 8  # per evaluation (None = whole validation set)
     progress: bool = True
     dist: DistInfo | None = None  # torchrun process group (None = one process); joined by the caller
+    # a frozen prior whose encoder is kept fixed: only the heads train, on z computed once (cached_z.py)
+    encoder_from: Path | None = None
 
 
 def warmup_cosine(step: int, total: int, warmup: int) -> float:
@@ -104,6 +107,7 @@ class Trainer:
         self.cfg = cfg if start is None else start
         torch.manual_seed(self.cfg.seed)
         self.model = PriorModel(self.cfg).to(self.device)
+        self.encoder_source = self._frozen_encoder(run.encoder_from)
         self.opt = torch.optim.AdamW(
             self.model.parameters(), lr=self.cfg.lr, weight_decay=self.cfg.weight_decay, betas=(0.9, 0.95)
         )
@@ -116,9 +120,38 @@ class Trainer:
             fit_normalization(self.model, train_data, self.batch_size, run.device, run.norm_batches)
         else:
             self._restore_state()
+        if self.encoder_source is not None:  # the encoder is a constant function now: z once per window
+            self.model.eval()
+            with torch.autocast("cuda", dtype=torch.bfloat16, enabled=self.amp):
+                self.train_data = CachedZWindows(
+                    train_data, self.model.encode, self.batch_size, run.device, run.progress and self.main
+                )
         if self.dist.rank > 0:  # own masks / negatives per rank; rank 0 keeps the single-process stream
             torch.manual_seed(rank_seed(self.cfg.seed, self.dist.rank, self.step))
         self.loss_fn = wrap_ddp(self.model, self.dist, self.device)  # DDP for G > 1, else model.losses
+
+    def _frozen_encoder(self, path: Path | None) -> dict | None:
+        """Load and freeze the encoder of the prior at ``path`` (None: the encoder trains)."""
+        saved = (self._ckpt or {}).get("encoder_source")
+        if path is None:
+            if saved:
+                raise ValueError(f"{self.ckpt_path}: the run keeps the encoder of {saved['path']} fixed; "
+                                 f"resume it with --encoder-from")  # fmt: skip
+            return None
+        if not self.cfg.has_context:
+            raise ValueError(f"--encoder-from: variant {self.cfg.variant!r} has no heads to train")
+        if self.dist.is_distributed:
+            raise ValueError("--encoder-from: runs in one process (the heads alone train in seconds)")
+        source = load_encoder(self.model, path)
+        if self._ckpt is not None and (saved or {}).get("sha256") != source["sha256"]:
+            began = (
+                f"the encoder of {saved['path']} ({saved['sha256'][:8]})" if saved else "a trained encoder"
+            )
+            raise ValueError(
+                f"{self.ckpt_path}: resumed with --encoder-from {path} ({source['sha256'][:8]}) but the run "
+                f"began with {began}"
+            )
+        return source
 
     # ------------------------------------------------------------------ checkpoints
     def _find_checkpoint(self, cfg: PriorConfig) -> tuple[PriorConfig | None, dict | None]:
@@ -171,13 +204,19 @@ class Trainer:
                 "rng_cpu": torch.get_rng_state(),
                 "rng_cuda": torch.cuda.get_rng_state(self.device) if self.device.type == "cuda" else None,
                 "world_size": self.dist.world_size,  # informative: the position is in global batches
+                "encoder_source": self.encoder_source,
             },
             self.ckpt_path,
         )
         export_frozen(
             self.model,
             self.out / "frozen.pt",
-            meta={"epoch": self.epoch, "step": self.step, "metrics": self.metrics},
+            meta={
+                "epoch": self.epoch,
+                "step": self.step,
+                "metrics": self.metrics,
+                "encoder_source": self.encoder_source,
+            },  # fmt: skip
         )
         atomic_write_json(
             self.out / "metrics.json", {"epoch": self.epoch, "step": self.step, **self.metrics}, indent=2

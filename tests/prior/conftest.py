@@ -29,6 +29,6 @@ def tiny_config(variant="dexmani", **over):
     return make_config("default", variant, **{**TINY, **over})
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def tiny():
     return tiny_config
