@@ -615,14 +615,17 @@ def report(found, defaults, base: Path) -> str:
         "prior_pretrain",
         "Prior pretraining runs (`train/pretrain.py`)",
         "In-run validation on the held-out objects (22–26) at the run's last epoch. Chance levels: rank 1/9, "
-        "reversed 1/2, random negatives 1/4. vt, vtm and vta have no energy model; vta and vta-e score 20-D "
+        "reversed 1/2 (with −d: the share of windows where −d makes the energy prefer −v+), random negatives "
+        "1/4. vt, vtm and vta have no energy model; vta and vta-e score 20-D "
         "joint-angle directions, not manipulability ones.",
         [
             ("variant", lambda rs: rs[0].data["variant"]),
+            ("encoder", lambda rs: rs[0].data.get("encoder", "trained")),
             ("budget min", f("minutes_budget", 1)),
             ("epochs", f("epochs_reached")),
             ("rank acc", f("rank_acc")),
             ("reversed acc", f("reversed_acc")),
+            ("reversed acc, −d", f("flipped_d_acc")),
             ("random-neg acc", f("random_neg_acc")),
             ("energy gap", f("energy_gap")),
             ("magnitude MAE", f("magnitude_mae")),
