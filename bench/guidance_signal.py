@@ -13,12 +13,15 @@ for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is
 Per state with a bias (>= 2 sensed contacts and >= 3 valid candidates), reported as mean ± standard error,
 for each score S (lower = preferred): ``energy`` (the prior, as in training), the energy with one link of
 its context replaced (``energy_flipped_d``: -d; ``energy_other_z`` / ``energy_other_m``: another state's z
-or m_t), ``greedy_m`` (max d^T M^-1 d) and ``random``:
+or m_t), ``greedy_m`` (max d^T M^-1 d), ``random``, and ``energy_realized``: the energy of the change of m
+each candidate actually made (its realized joints after the k steps, the state's contact set held), which is
+known only afterwards and separates the candidate's predicted Δm from the energy as the link that breaks:
 
 - ``<S>_spearman``: rank correlation of -S with Δθ over the valid candidates
 - ``<S>_gain_vs_mean`` / ``<S>_gain_vs_a0``: Δθ of the candidate S picks minus the mean Δθ of the valid
   candidates / minus Δθ of a0 itself [rad]
 - ``spread``: std of Δθ over a state's candidates; ``best_gain_vs_mean``: what an oracle would gain [rad]
+- ``dm_cosine``: cosine between each candidate's predicted and realized change of m (mean over candidates)
 - ``active_share``: states with a bias at all; ``bias_at_clip_share``: of those, |b| at its b_max clip
 
 The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
@@ -39,8 +42,9 @@ from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 from dexmani_warp.prior.frozen import file_sha256
 
 SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
+SCORES += ("energy_realized",)  # known only after the candidates ran
 FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
-FIGURES += ("spread", "best_gain_vs_mean")
+FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine")
 
 
 def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
@@ -179,8 +183,14 @@ def probe(args) -> dict:
     theta0 = env.theta.clone()
     alive = torch.ones(N, dtype=torch.bool, device=device)
     for _ in range(args.k_steps):
-        _, _, dones, _ = step(cand.reshape(N, A))
+        obs, _, dones, _ = step(cand.reshape(N, A))
         alive &= ~dones.bool()
+    # the change each candidate made: its realized joints, under the state's contact set (as the guidance's)
+    q_real = unpack_context(obs["guidance"], D, obs["manip"], None).q.reshape(S, C, D)
+    _, v_real, real_ok = guid._descriptor_change(ctx, q_real)
+    e_real = prior.energy(v_real, ctx.z, ctx.m, ctx.d).float()
+    scores["energy_realized"] = torch.where(out.valid & real_ok, e_real, torch.inf)  # no change made: last
+    cos = (v_hat * v_real).sum(-1).cpu().numpy()
     dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
     alive = alive.reshape(S, C).all(-1).cpu().numpy()
     valid = out.valid.cpu().numpy()
@@ -188,7 +198,7 @@ def probe(args) -> dict:
     has = out.has_guidance.cpu().numpy()
     same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
     rows = {f"{k}_{f}": [] for k in sc for f in ("spearman", "gain_vs_mean", "gain_vs_a0")}
-    rows["spread"], rows["best_gain_vs_mean"] = [], []
+    rows["spread"], rows["best_gain_vs_mean"], rows["dm_cosine"] = [], [], []
     used = 0
     for s in range(S):
         idx = np.flatnonzero(valid[s])
@@ -203,6 +213,7 @@ def probe(args) -> dict:
             rows[f"{k}_gain_vs_a0"].append(dt[pick] - dt[0])
         rows["spread"].append(dt[idx].std())
         rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
+        rows["dm_cosine"].append(float(cos[s, idx].mean()))
     b = out.b.abs().amax(-1).cpu().numpy()
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(

@@ -334,8 +334,10 @@ def parse_peaks(step: Step, text: str, folder: Path, args) -> list[dict]:
 
 
 # every score bench/guidance_signal.py computes (its SCORES): the energy, the energy with one link of its
-# context replaced (-d, another state's z, another state's m_t), greedy-M and a random pick
+# context replaced (-d, another state's z, another state's m_t), greedy-M, a random pick, and the energy of
+# the change each candidate actually made
 SIGNAL_SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
+SIGNAL_SCORES += ("energy_realized",)
 
 
 def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
@@ -360,8 +362,11 @@ def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
     }
     for k in SIGNAL_SCORES:
         for f in ("spearman", "gain_vs_mean", "gain_vs_a0"):
-            row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
-            row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
+            if f"{k}_{f}" in j:  # a probe of an earlier version has fewer scores
+                row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
+                row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
+    if "dm_cosine" in j:
+        row["dm_cosine"], row["dm_cosine_sem"] = j["dm_cosine"]["mean"], j["dm_cosine"]["sem"]
     return [row]
 
 
