@@ -641,7 +641,9 @@ def report(found, defaults, base: Path) -> str:
         "Per state with a bias, each of the 9 candidates is held for 2 control steps and the object's turn "
         "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, the same with one link of the "
         "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
-        "drops the correlation), and the turn of the candidate each score picks minus the candidates' mean "
+        "drops the correlation), the same for the energy of the change each candidate actually made and the "
+        "cosine between predicted and realized change of m, and the turn of the candidate each score picks "
+        "minus the candidates' mean "
         "[mrad] (energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± "
         "standard error over states.",
         [
@@ -652,6 +654,8 @@ def report(found, defaults, base: Path) -> str:
             ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
             ("Spearman(−E, Δθ)", lambda rs: pm(rs[0].data, "energy_spearman", 1.0, 3)),
             ("with −d / other z / other m", lambda rs: links(rs[0].data)),
+            ("Spearman, realized Δm", lambda rs: pm(rs[0].data, "energy_realized_spearman", 1.0, 3)),
+            ("Δm cosine", lambda rs: pm(rs[0].data, "dm_cosine", 1.0, 2)),
             ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
             ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
             ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),
