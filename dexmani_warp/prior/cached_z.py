@@ -20,8 +20,6 @@ from tqdm import tqdm
 from .frozen import file_sha256
 
 IMAGE_KEYS = ("rgb", "tactile")  # the encoder's inputs: not needed once z is known
-
-
 ENCODER_FIELDS = ("image_size", "patch", "history", "dim", "depth", "heads", "mlp_ratio")  # what z depends on
 
 
