@@ -643,9 +643,8 @@ def report(found, defaults, base: Path) -> str:
         "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
         "drops the correlation), the same for the energy of the change each candidate actually made and the "
         "cosine between predicted and realized change of m, and the turn of the candidate each score picks "
-        "minus the candidates' mean "
-        "[mrad] (energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± "
-        "standard error over states.",
+        "minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, random; the oracle is the best "
+        "candidate). Mean ± standard error over states.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
