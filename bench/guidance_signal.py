@@ -15,13 +15,17 @@ for each score S (lower = preferred): ``energy`` (the prior, as in training), th
 its context replaced (``energy_flipped_d``: -d; ``energy_other_z`` / ``energy_other_m``: another state's z
 or m_t), ``greedy_m`` (max d^T M^-1 d), ``random``, and ``energy_realized``: the energy of the change of m
 each candidate actually made (its realized joints after the k steps, the state's contact set held), which is
-known only afterwards and separates the candidate's predicted Δm from the energy as the link that breaks:
+known only afterwards and separates the candidate's predicted Δm from the energy as the link that breaks;
+``energy_reach``: the energy of the change predicted for the displacement u = q_tar - q scaled by ``reach``,
+the share of u the joints covered in the k steps (the median over candidates; the guidance's prediction
+takes the whole of u, as the paper's Eq. 9):
 
 - ``<S>_spearman``: rank correlation of -S with Δθ over the valid candidates
 - ``<S>_gain_vs_mean`` / ``<S>_gain_vs_a0``: Δθ of the candidate S picks minus the mean Δθ of the valid
   candidates / minus Δθ of a0 itself [rad]
 - ``spread``: std of Δθ over a state's candidates; ``best_gain_vs_mean``: what an oracle would gain [rad]
-- ``dm_cosine``: cosine between each candidate's predicted and realized change of m (mean over candidates)
+- ``dm_cosine``: cosine between each candidate's predicted and realized change of m (mean over candidates);
+  ``dm_cosine_reach`` the same for the reach-scaled prediction; ``reach``: the share itself
 - ``active_share``: states with a bias at all; ``bias_at_clip_share``: of those, |b| at its b_max clip
 
 The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
@@ -42,9 +46,9 @@ from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 from dexmani_warp.prior.frozen import file_sha256
 
 SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
-SCORES += ("energy_realized",)  # known only after the candidates ran
+SCORES += ("energy_realized", "energy_reach")  # realized: known only after the candidates ran
 FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
-FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine")
+FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine", "dm_cosine_reach")
 
 
 def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
@@ -190,7 +194,17 @@ def probe(args) -> dict:
     _, v_real, real_ok = guid._descriptor_change(ctx, q_real)
     e_real = prior.energy(v_real, ctx.z, ctx.m, ctx.d).float()
     scores["energy_realized"] = torch.where(out.valid & real_ok, e_real, torch.inf)  # no change made: last
+    # the commanded displacement u = q_tar - q scaled to the share of it the joints covered in the k steps
+    # (one scalar per probe: the median projection over the valid candidates of the states with a bias)
+    du_cmd, du_real = q_tar - ctx.q[:, None], q_real - ctx.q[:, None]
+    share = (du_real * du_cmd).sum(-1) / (du_cmd * du_cmd).sum(-1).clamp_min(1e-12)
+    sel = out.valid & out.has_guidance[:, None]
+    reach = float(share[sel].median().clamp(1e-3, 1.0)) if bool(sel.any()) else 1.0
+    _, v_reach, reach_ok = guid._descriptor_change(ctx, ctx.q[:, None] + reach * du_cmd)
+    e_reach = prior.energy(v_reach, ctx.z, ctx.m, ctx.d).float()
+    scores["energy_reach"] = torch.where(out.valid & reach_ok, e_reach, torch.inf)
     cos = (v_hat * v_real).sum(-1).cpu().numpy()
+    cos_reach = (v_reach * v_real).sum(-1).cpu().numpy()
     dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
     alive = alive.reshape(S, C).all(-1).cpu().numpy()
     valid = out.valid.cpu().numpy()
@@ -198,7 +212,7 @@ def probe(args) -> dict:
     has = out.has_guidance.cpu().numpy()
     same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
     rows = {f"{k}_{f}": [] for k in sc for f in ("spearman", "gain_vs_mean", "gain_vs_a0")}
-    rows["spread"], rows["best_gain_vs_mean"], rows["dm_cosine"] = [], [], []
+    rows["spread"], rows["best_gain_vs_mean"], rows["dm_cosine"], rows["dm_cosine_reach"] = [], [], [], []
     used = 0
     for s in range(S):
         idx = np.flatnonzero(valid[s])
@@ -214,10 +228,11 @@ def probe(args) -> dict:
         rows["spread"].append(dt[idx].std())
         rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
         rows["dm_cosine"].append(float(cos[s, idx].mean()))
+        rows["dm_cosine_reach"].append(float(cos_reach[s, idx].mean()))
     b = out.b.abs().amax(-1).cpu().numpy()
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(
-        states=S, states_used=used, active_share=float(has.mean()), bias_at_clip_share=float(
+        states=S, states_used=used, reach=reach, active_share=float(has.mean()), bias_at_clip_share=float(
             (b[has] >= gcfg.b_max - 1e-6).mean()) if has.any() else float("nan"),
         contacts_mean=float(ctx.active.float().sum(-1).mean()),
         phantom_rate=env.pop_episode_stats()["phantom_rate"],
@@ -264,6 +279,7 @@ def main(argv=None) -> int:
     for k in FIGURES:
         r = res[k]
         print(f"{k:30s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
+    print(f"reach {res['reach']:.3f} of the commanded joint displacement in {args.k_steps} control steps")
     print(f"states used {res['states_used']}/{res['states']}, active share {res['active_share']:.3f}, "
           f"bias at clip {res['bias_at_clip_share']:.3f}, contacts {res['contacts_mean']:.2f}, "
           f"phantom rate {res['phantom_rate']:.4f}; device {dev}")  # fmt: skip

@@ -455,6 +455,13 @@ def links(d: dict) -> str:
     return " / ".join(num(d[k], 3) if d.get(k) is not None else "—" for k in keys)
 
 
+def reach_col(d: dict) -> str:
+    """Spearman of the energy of the reach-scaled predicted change, and the reach ("—" if not recorded)."""
+    if d.get("energy_reach_spearman") is None:
+        return "—"
+    return f"{pm(d, 'energy_reach_spearman', 1.0, 3)} ({num(d['reach'], 2)})"
+
+
 def prior_name(d: dict) -> str:
     """A probed prior's file name and the start of its SHA-256 (two priors may share a name)."""
     sha = d.get("prior_sha256")
@@ -642,9 +649,10 @@ def report(found, defaults, base: Path) -> str:
         "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, the same with one link of the "
         "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
         "drops the correlation), the same for the energy of the change each candidate actually made and the "
-        "cosine between predicted and realized change of m, and the turn of the candidate each score picks "
-        "minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, random; the oracle is the best "
-        "candidate). Mean ± standard error over states.",
+        "cosine between predicted and realized change of m, the same for the change predicted for the share "
+        "of the commanded joint displacement the joints covered (reach in brackets), and the turn of the "
+        "candidate each score picks minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, "
+        "random; the oracle is the best candidate). Mean ± standard error over states.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
@@ -655,6 +663,7 @@ def report(found, defaults, base: Path) -> str:
             ("with −d / other z / other m", lambda rs: links(rs[0].data)),
             ("Spearman, realized Δm", lambda rs: pm(rs[0].data, "energy_realized_spearman", 1.0, 3)),
             ("Δm cosine", lambda rs: pm(rs[0].data, "dm_cosine", 1.0, 2)),
+            ("Spearman, reach-scaled Δm", lambda rs: reach_col(rs[0].data)),
             ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
             ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
             ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),

@@ -335,9 +335,10 @@ def parse_peaks(step: Step, text: str, folder: Path, args) -> list[dict]:
 
 # every score bench/guidance_signal.py computes (its SCORES): the energy, the energy with one link of its
 # context replaced (-d, another state's z, another state's m_t), greedy-M, a random pick, and the energy of
-# the change each candidate actually made
+# the change each candidate actually made, and the energy of the change predicted for the share of the
+# commanded joint displacement the joints covered
 SIGNAL_SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
-SIGNAL_SCORES += ("energy_realized",)
+SIGNAL_SCORES += ("energy_realized", "energy_reach")
 
 
 def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
@@ -365,8 +366,11 @@ def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
             if f"{k}_{f}" in j:  # a probe of an earlier version has fewer scores
                 row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
                 row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
-    if "dm_cosine" in j:
-        row["dm_cosine"], row["dm_cosine_sem"] = j["dm_cosine"]["mean"], j["dm_cosine"]["sem"]
+    for k in ("dm_cosine", "dm_cosine_reach"):
+        if k in j:
+            row[k], row[f"{k}_sem"] = j[k]["mean"], j[k]["sem"]
+    if "reach" in j:
+        row["reach"] = j["reach"]
     return [row]
 
 
