@@ -26,6 +26,9 @@ takes the whole of u, as the paper's Eq. 9):
 - ``spread``: std of Δθ over a state's candidates; ``best_gain_vs_mean``: what an oracle would gain [rad]
 - ``dm_cosine``: cosine between each candidate's predicted and realized change of m (mean over candidates);
   ``dm_cosine_reach`` the same for the reach-scaled prediction; ``reach``: the share itself
+- ``tip_cosine_contact`` / ``tip_cosine_free``: cosine between a fingertip's predicted move J u and its
+  realized move, over the fingers in contact / the free fingers; ``tip_ratio_*``: realized over predicted
+  length (median), i.e. how far the object lets a finger go
 - ``active_share``: states with a bias at all; ``bias_at_clip_share``: of those, |b| at its b_max clip
 
 The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
@@ -48,7 +51,8 @@ from dexmani_warp.prior.frozen import file_sha256
 SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
 SCORES += ("energy_realized", "energy_reach")  # realized: known only after the candidates ran
 FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
-FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine", "dm_cosine_reach")
+TIP_FIGURES = ("tip_cosine_contact", "tip_cosine_free", "tip_ratio_contact", "tip_ratio_free")
+FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine", "dm_cosine_reach", *TIP_FIGURES)
 
 
 def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
@@ -190,7 +194,8 @@ def probe(args) -> dict:
         obs, _, dones, _ = step(cand.reshape(N, A))
         alive &= ~dones.bool()
     # the change each candidate made: its realized joints, under the state's contact set (as the guidance's)
-    q_real = unpack_context(obs["guidance"], D, obs["manip"], None).q.reshape(S, C, D)
+    after = unpack_context(obs["guidance"], D, obs["manip"], None)
+    q_real = after.q.reshape(S, C, D)
     _, v_real, real_ok = guid._descriptor_change(ctx, q_real)
     e_real = prior.energy(v_real, ctx.z, ctx.m, ctx.d).float()
     scores["energy_realized"] = torch.where(out.valid & real_ok, e_real, torch.inf)  # no change made: last
@@ -205,6 +210,15 @@ def probe(args) -> dict:
     scores["energy_reach"] = torch.where(out.valid & reach_ok, e_reach, torch.inf)
     cos = (v_hat * v_real).sum(-1).cpu().numpy()
     cos_reach = (v_reach * v_real).sum(-1).cpu().numpy()
+    # where the prediction goes wrong: each fingertip's predicted move J u against its realized move, for the
+    # fingers in contact and the free ones (a finger the object stops moves less, or elsewhere)
+    dp_pred = (ctx.J[:, None] @ du_cmd[:, :, None, :, None])[..., 0]  # [S,C,5,3] m
+    dp_real = after.p.reshape(S, C, 5, 3) - ctx.p[:, None]
+    n_pred, n_real = dp_pred.norm(dim=-1), dp_real.norm(dim=-1)  # [S,C,5]
+    tip_cos = ((dp_pred * dp_real).sum(-1) / (n_pred * n_real).clamp_min(1e-12)).cpu().numpy()
+    tip_ratio = (n_real / n_pred.clamp_min(1e-12)).cpu().numpy()
+    moved = (n_pred > 1e-6).cpu().numpy()  # a finger slot the hand has, commanded to move
+    touching = ctx.active.cpu().numpy()
     dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
     alive = alive.reshape(S, C).all(-1).cpu().numpy()
     valid = out.valid.cpu().numpy()
@@ -213,6 +227,8 @@ def probe(args) -> dict:
     same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
     rows = {f"{k}_{f}": [] for k in sc for f in ("spearman", "gain_vs_mean", "gain_vs_a0")}
     rows["spread"], rows["best_gain_vs_mean"], rows["dm_cosine"], rows["dm_cosine_reach"] = [], [], [], []
+    for k in TIP_FIGURES:
+        rows[k] = []
     used = 0
     for s in range(S):
         idx = np.flatnonzero(valid[s])
@@ -229,6 +245,11 @@ def probe(args) -> dict:
         rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
         rows["dm_cosine"].append(float(cos[s, idx].mean()))
         rows["dm_cosine_reach"].append(float(cos_reach[s, idx].mean()))
+        for side, fingers in (("contact", touching[s]), ("free", ~touching[s])):
+            sel = moved[s][idx] & fingers[None]  # [valid candidates, 5]
+            if sel.any():
+                rows[f"tip_cosine_{side}"].append(float(tip_cos[s][idx][sel].mean()))
+                rows[f"tip_ratio_{side}"].append(float(np.median(tip_ratio[s][idx][sel])))
     b = out.b.abs().amax(-1).cpu().numpy()
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(

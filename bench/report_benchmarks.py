@@ -462,6 +462,14 @@ def reach_col(d: dict) -> str:
     return f"{pm(d, 'energy_reach_spearman', 1.0, 3)} ({num(d['reach'], 2)})"
 
 
+def tips_col(d: dict) -> str:
+    """Fingertip moves, realized against predicted: cosine / length ratio, in contact · free ("—" if none)."""
+    if d.get("tip_cosine_contact") is None:
+        return "—"
+    side = ("contact", "free")
+    return " · ".join(f"{num(d[f'tip_cosine_{k}'], 2)} / {num(d[f'tip_ratio_{k}'], 2)}" for k in side)
+
+
 def prior_name(d: dict) -> str:
     """A probed prior's file name and the start of its SHA-256 (two priors may share a name)."""
     sha = d.get("prior_sha256")
@@ -650,9 +658,11 @@ def report(found, defaults, base: Path) -> str:
         "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
         "drops the correlation), the same for the energy of the change each candidate actually made and the "
         "cosine between predicted and realized change of m, the same for the change predicted for the share "
-        "of the commanded joint displacement the joints covered (reach in brackets), and the turn of the "
-        "candidate each score picks minus the candidates' mean [mrad] (energy, energy with −d, greedy-M, "
-        "random; the oracle is the best candidate). Mean ± standard error over states.",
+        "of the commanded joint displacement the joints covered (reach in brackets), the cosine and length "
+        "ratio of each fingertip's realized move against its predicted one J u (fingers in contact · free "
+        "fingers), and the turn of the candidate each score picks minus the candidates' mean [mrad] "
+        "(energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± standard error "
+        "over states.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
@@ -664,6 +674,7 @@ def report(found, defaults, base: Path) -> str:
             ("Spearman, realized Δm", lambda rs: pm(rs[0].data, "energy_realized_spearman", 1.0, 3)),
             ("Δm cosine", lambda rs: pm(rs[0].data, "dm_cosine", 1.0, 2)),
             ("Spearman, reach-scaled Δm", lambda rs: reach_col(rs[0].data)),
+            ("tip move cosine / ratio, contact · free", lambda rs: tips_col(rs[0].data)),
             ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
             ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
             ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),

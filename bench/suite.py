@@ -366,7 +366,8 @@ def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
             if f"{k}_{f}" in j:  # a probe of an earlier version has fewer scores
                 row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
                 row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
-    for k in ("dm_cosine", "dm_cosine_reach"):
+    tips = ("tip_cosine_contact", "tip_cosine_free", "tip_ratio_contact", "tip_ratio_free")
+    for k in ("dm_cosine", "dm_cosine_reach", *tips):
         if k in j:
             row[k], row[f"{k}_sem"] = j[k]["mean"], j[k]["sem"]
     if "reach" in j:

@@ -183,6 +183,8 @@ def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
         assert set(res[k]) == {"mean", "sem", "n"}
     assert res["energy_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
     assert 1e-3 <= res["reach"] <= 1.0  # the share of the commanded displacement the joints covered
+    tip = res["tip_cosine_free"]
+    assert tip["n"] == 0 or -1.0 <= tip["mean"] <= 1.0
     # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
     suite = load_script("bench/suite.py", "suite")
     R = sys.modules["results"]
