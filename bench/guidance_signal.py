@@ -203,8 +203,8 @@ def probe(args) -> dict:
     # (one scalar per probe: the median projection over the valid candidates of the states with a bias)
     du_cmd, du_real = q_tar - ctx.q[:, None], q_real - ctx.q[:, None]
     share = (du_real * du_cmd).sum(-1) / (du_cmd * du_cmd).sum(-1).clamp_min(1e-12)
-    sel = out.valid & out.has_guidance[:, None]
-    reach = float(share[sel].median().clamp(1e-3, 1.0)) if bool(sel.any()) else 1.0
+    with_bias = out.valid & out.has_guidance[:, None]
+    reach = float(share[with_bias].median().clamp(1e-3, 1.0)) if bool(with_bias.any()) else 1.0
     _, v_reach, reach_ok = guid._descriptor_change(ctx, ctx.q[:, None] + reach * du_cmd)
     e_reach = prior.energy(v_reach, ctx.z, ctx.m, ctx.d).float()
     scores["energy_reach"] = torch.where(out.valid & reach_ok, e_reach, torch.inf)
@@ -246,10 +246,10 @@ def probe(args) -> dict:
         rows["dm_cosine"].append(float(cos[s, idx].mean()))
         rows["dm_cosine_reach"].append(float(cos_reach[s, idx].mean()))
         for side, fingers in (("contact", touching[s]), ("free", ~touching[s])):
-            sel = moved[s][idx] & fingers[None]  # [valid candidates, 5]
-            if sel.any():
-                rows[f"tip_cosine_{side}"].append(float(tip_cos[s][idx][sel].mean()))
-                rows[f"tip_ratio_{side}"].append(float(np.median(tip_ratio[s][idx][sel])))
+            tips = moved[s][idx] & fingers[None]  # [valid candidates, 5]
+            if tips.any():
+                rows[f"tip_cosine_{side}"].append(float(tip_cos[s][idx][tips].mean()))
+                rows[f"tip_ratio_{side}"].append(float(np.median(tip_ratio[s][idx][tips])))
     b = out.b.abs().amax(-1).cpu().numpy()
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(
