@@ -261,6 +261,12 @@ def probe(args) -> dict:
     return result
 
 
+def _shown(path: str) -> str:
+    """``path`` relative to the working directory where it lies inside it (no machine's paths in a record)."""
+    rel = os.path.relpath(os.path.abspath(path))
+    return path if rel.startswith("..") else rel
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
@@ -294,7 +300,7 @@ def main(argv=None) -> int:
 
     dev = torch.cuda.get_device_name() if str(args.device).startswith("cuda") else "cpu"
     meta = {"device": dev, "torch": torch.__version__, "warp": wp.__version__, "newton": newton.__version__,
-            "settings": dict(vars(args)), "seconds": round(time.time() - t0, 1),
+            "settings": {**vars(args), "prior": _shown(args.prior)}, "seconds": round(time.time() - t0, 1),
             "prior_sha256": file_sha256(args.prior)}  # fmt: skip
     res = {**meta, **res}
     for k in FIGURES:

@@ -494,18 +494,21 @@ def sec_train(found, defaults, base) -> list[str]:
     out = [
         "## Training runs (`train/run.py`), LEAP + Unscrew Cap",
         "",
-        "Throughput preset (8192 envs × 16 steps per iteration). Success: the share of training episodes "
-        "that reached 2π in the run's last chunk, and at fixed env-step budgets from its curve. Evaluation: "
-        "one episode per world on 256 worlds per split, with the mean action and with actions sampled as in "
-        "training. One seed per run; runs that shared a GPU say so in their folder's notes.",
+        "Throughput preset (16 steps per iteration; 8192 envs where the row says so). Success: the share of "
+        "training episodes that reached 2π in the run's last chunk, and at fixed env-step budgets from its "
+        "curve. Evaluation: one episode per world on 256 worlds per split, with the mean action and with "
+        "actions sampled as in training. One seed per run; runs that shared a GPU say so in their folder's "
+        "notes.",
         "",
     ]
     head = [
         "method",
+        "envs",
+        "protocol",
         "settings",
         "env-steps",
         "train min",
-        "success at 1.3 / 2.6 / 5.2 M",
+        "success at 0.2 / 1.3 / 5.2 M",
         "success (end)",
         "eval mean seen / unseen",
         "eval sampled seen / unseen",
@@ -524,10 +527,12 @@ def sec_train(found, defaults, base) -> list[str]:
             return num(ev[k]["success_rate"]) if k in ev else "—"
 
         curve = d.get("curve", [])
-        at = " / ".join(num(success_at(curve, x * 1e6), 2) for x in (1.31, 2.62, 5.24))
+        at = " / ".join(num(success_at(curve, x * 1e6), 2) for x in (0.2, 1.31, 5.24))
         body.append(
             [
                 d["method"],
+                num(d.get("num_envs")),
+                d.get("protocol", "default"),
                 code(r.settings),
                 num(d.get("env_steps") / 1e6, 2) + " M",
                 num(d.get("train_minutes"), 1),
@@ -666,6 +671,7 @@ def report(found, defaults, base: Path) -> str:
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
+            ("protocol", lambda rs: rs[0].data.get("protocol", "default")),
             ("prior (sha256)", lambda rs: prior_name(rs[0].data)),
             ("sensor", lambda rs: rs[0].data["tactile_model"]),
             ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
@@ -685,6 +691,7 @@ def report(found, defaults, base: Path) -> str:
         lambda r: (
             r.data["task"],
             r.data["states_from"],
+            r.data.get("protocol", "default"),
             prior_name(r.data),
             r.data["tactile_model"],
             r.gpu,
@@ -815,7 +822,11 @@ def status(found, defaults, base: Path) -> str:
             f"≤ 1.15×: {met(x <= 1.15)}",
         )
     for method, label in (("ppo", "PPO"), ("dexmani", "DexMani")):
-        rows = _pick(found, defaults, "train", lambda r, m=method: r.data["method"] == m)
+        # the headline is a GPU run at the throughput preset's size; small CPU runs stay in docs/benchmarks.md
+        def headline(r, m=method):
+            return r.data["method"] == m and r.gpu != "cpu" and r.data.get("num_envs") == 8192
+
+        rows = _pick(found, defaults, "train", headline)
         if not rows:
             continue
         d, ev = rows[0].data, rows[0].data.get("eval", {})

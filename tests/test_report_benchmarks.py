@@ -60,6 +60,7 @@ def record(tmp_path):
         _result("sim_throughput", "2026-02-01", [_tp(210_000), _tp(209_000), _tp(250_000, ["njmax=300"])]),
     )
     curve = [
+        {"iteration": 1, "env_steps": 0.2e6, "success_rate": 0.0},
         {"iteration": 5, "env_steps": 1.31e6, "success_rate": 0.1},
         {"iteration": 40, "env_steps": 5.3e6, "success_rate": 0.9},
     ]
@@ -96,7 +97,8 @@ def test_report_shows_the_latest_figure_per_setting_with_its_history(record):
     other = next(ln for ln in page.splitlines() if "`njmax=300`" in ln)
     assert "250,000" in other and "150,000" not in other  # another setting, its own row
     trained = next(ln for ln in page.splitlines() if ln.startswith("| ppo |"))
-    assert "| 0.10 / 0.10 / 0.90 |" in trained and "0.800 / 0.700" in trained  # success at budgets, eval
+    assert trained.startswith("| ppo | 8,192 | default |")  # envs, protocol
+    assert "| 0.00 / 0.10 / 0.90 |" in trained and "0.800 / 0.700" in trained  # success at budgets, eval
     assert "[2026-02-02_h100_suite/train](../results/2026-02-02_h100_suite/train/)" in trained  # a suite step
     text = readme.read_text()
     assert (
