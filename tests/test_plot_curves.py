@@ -30,6 +30,8 @@ def test_json_and_csv_curves_plot(tmp_path):
     out = tmp_path / "c.png"
     pc.main([str(tmp_path / "a"), str(csv_path), "--out", str(out)])
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    fig = pc.plot([str(tmp_path / "a" / "curve.json"), str(csv_path)], str(out))  # legend: folder, else stem
+    assert [ln.get_label() for ln in fig.axes[0].lines] == ["a", "b"]
 
 
 def test_missing_or_malformed_curve_names_the_file(tmp_path):

@@ -58,6 +58,15 @@ def load_curve(run: str) -> list[dict]:
     return [{k: _number(path, i, k, v) for k, v in row.items()} for i, row in enumerate(rows)]
 
 
+def run_label(run: str) -> str:
+    """The legend name of a run: its folder's name (also for ``.../NAME/curve.csv``), else the file's stem."""
+    path = os.path.normpath(run)
+    stem = os.path.splitext(os.path.basename(path))[0]
+    if stem == "curve":
+        return os.path.basename(os.path.dirname(path)) or stem
+    return stem
+
+
 def plot(runs: list[str], out: str, title: str = ""):
     """Two panels (success rate, mean angle reached [rad]) against env-steps; PNG written atomically.
 
@@ -66,12 +75,13 @@ def plot(runs: list[str], out: str, title: str = ""):
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
     for r in runs:
         rows = load_curve(r)
         x = [row["env_steps"] for row in rows]
-        label = os.path.splitext(os.path.basename(os.path.normpath(r)))[0]
+        label = run_label(r)
         kw = dict(label=label, marker="o", ms=3)  # NaN (no episode ended) breaks the line: a gap
         a1.plot(x, [row["success_rate"] for row in rows], **kw)
         a2.plot(x, [row["mean_angle"] for row in rows], **kw)
@@ -79,6 +89,7 @@ def plot(runs: list[str], out: str, title: str = ""):
     a2.set(xlabel="env-steps", ylabel="angle reached per episode [rad]", title="mean angle reached")
     a2.axhline(6.2832, color="gray", ls="--", lw=0.8)
     for a in (a1, a2):
+        a.xaxis.set_major_formatter(matplotlib.ticker.EngFormatter(sep=""))  # 400k, 16M: no crowded labels
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     if title:
