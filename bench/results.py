@@ -146,6 +146,40 @@ def write(folder: str | os.PathLike, result: dict) -> Path:
     return path
 
 
+def train_figures(curve: list[dict]) -> dict:
+    """The figures of a ``train/run.py`` curve (rows per chunk): its last chunk, overflow sums and peaks."""
+    last = curve[-1]
+    row = {
+        "iterations": last["iteration"],
+        "env_steps": last["env_steps"],
+        "success_rate": last["success_rate"],
+        "mean_angle_rad": last["mean_angle"],
+        "train_minutes": last.get("minutes"),
+        "curve": curve,
+    }
+    for k in ("exploded", "row_overflow", "contact_overflow"):
+        if k in last:
+            row[k] = int(sum(c.get(k) or 0 for c in curve))
+    for k in ("rows_peak", "contacts_peak"):
+        if k in last:
+            row[k] = max(c.get(k) or 0 for c in curve)
+    return row
+
+
+def eval_figures(ev: dict) -> dict:
+    """The splits of a run's ``eval.json``: success rate, mean angle [rad], episodes, policy, per object."""
+    keep = ("success_rate", "episodes", "per_object")
+    return {
+        k: {
+            **{f: v[f] for f in keep if f in v},
+            "mean_angle_rad": v["mean_angle"],
+            "policy": v.get("policy", "mean"),
+        }
+        for k, v in ev.items()
+        if isinstance(v, dict) and "success_rate" in v
+    }
+
+
 def gpu_slug(name: str) -> str:
     """A short lower-case card name for folder names: "NVIDIA H100 80GB HBM3" -> "h100", "CPU" -> "cpu"."""
     low = name.lower()

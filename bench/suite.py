@@ -382,7 +382,6 @@ def parse_train(step: Step, text: str, folder: Path, args) -> list[dict]:
         {k: number(v) if v != "" else None for k, v in r.items()}
         for r in csv.DictReader((run / "curve.csv").open())
     ]
-    last = curve[-1]
     method = step.argv[step.argv.index("--method") + 1]
     row = {
         "method": method,
@@ -390,34 +389,13 @@ def parse_train(step: Step, text: str, folder: Path, args) -> list[dict]:
         "hand": "leap",
         "sim": list(args.sim),
         "sim_resolved": R.sim_resolved(args.sim),
-        "iterations": last["iteration"],
-        "env_steps": last["env_steps"],
-        "success_rate": last["success_rate"],
-        "mean_angle_rad": last["mean_angle"],
-        "train_minutes": last.get("minutes"),
-        "curve": curve,
+        **R.train_figures(curve),
     }
     m = re.search(r"envs=(\d+) per process", text)
     row["num_envs"] = int(m[1]) if m else None
-    for k in ("exploded", "row_overflow", "contact_overflow"):
-        if k in last:
-            row[k] = int(sum(c[k] or 0 for c in curve))
-    for k in ("rows_peak", "contacts_peak"):
-        if k in last:
-            row[k] = max(c[k] or 0 for c in curve)
     if (run / "eval.json").exists():
         ev = json.loads((run / "eval.json").read_text())
-        row["eval"] = {
-            k: {
-                "success_rate": v["success_rate"],
-                "mean_angle_rad": v["mean_angle"],
-                "episodes": v["episodes"],
-                "policy": v.get("policy", "mean"),
-                "per_object": v.get("per_object", {}),
-            }
-            for k, v in ev.items()
-            if isinstance(v, dict) and "success_rate" in v
-        }
+        row["eval"] = R.eval_figures(ev)
         (folder / "eval.json").write_text(json.dumps(ev, indent=1))
         step.files["eval.json"] = "eval.json of the run"
     (folder / "curve.csv").write_text((run / "curve.csv").read_text())
@@ -669,8 +647,11 @@ def steps_of(preset: str, a) -> list[Step]:
         out = [signal_step("checkpoint", f"the guidance's signal on the states of {a.checkpoint}",
                            ["--checkpoint", a.checkpoint])] if a.checkpoint else []  # fmt: skip
         out += [
-            signal_step(f"random_{t}", f"the guidance's signal on LEAP + {t}, states from random actions",
-                        [*rand, "--task", t, "--hand", "leap", *proto])  # fmt: skip
+            signal_step(
+                f"random_{t}",
+                f"the guidance's signal on LEAP + {t}, states from random actions",
+                [*rand, "--task", t, "--hand", "leap", *proto],
+            )  # fmt: skip
             for t in (("cap",) if tiny else ("cap", "rotate", "faucet"))
         ]
         return out

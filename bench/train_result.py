@@ -6,8 +6,9 @@
 Reads the run's ``checkpoint.pt`` (the arguments and build settings ``train/run.py`` recorded, and the
 curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the quick
 evaluation). Writes one row in the schema of ``bench/results.py``, with the ``train/run.py`` command that
-reproduces the run (its arguments that differ from the defaults) and ``curve.csv`` beside it, so
-``bench/report_benchmarks.py`` tabulates it with the runs ``bench/suite.py train`` records.
+reproduces the run (its arguments that differ from the defaults) and ``curve.csv`` / ``curve.json`` beside
+it (as ``train/run.py`` writes them), so ``bench/report_benchmarks.py`` tabulates it with the runs
+``bench/suite.py train`` records.
 
 The date and time are those of the checkpoint's last save. The device is the one the run trained on
 (``--device`` of the run; ``--device-name`` when the folder was copied from another machine); the commit is
@@ -17,8 +18,6 @@ the checkout this command runs in unless ``--commit`` is given.
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 from pathlib import Path
@@ -28,15 +27,15 @@ import results as R
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_defaults() -> dict:
-    """``train/run.py``'s argument defaults (its ``parse_args([])``), to leave them out of a command."""
+def run_script():
+    """``train/run.py`` as a module: its argument defaults (``parse_args([])``) and ``write_curve``."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("train_run_script", ROOT / "train" / "run.py")
     run = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = run  # (its dataclasses look the module up)
     spec.loader.exec_module(run)
-    return vars(run.parse_args([]))
+    return run
 
 
 NOT_IN_COMMAND = ("resume", "overwrite")  # how the folder was (re)opened, not what was trained
@@ -75,21 +74,11 @@ def load_run(run: Path) -> dict:
     return infos
 
 
-def curve_csv(curve: list[dict]) -> str:
-    keys = list(dict.fromkeys(k for row in curve for k in row))
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
-    w.writeheader()
-    w.writerows(curve)
-    return buf.getvalue()
-
-
 def row_of(infos: dict, run: Path) -> dict:
     """The result row: method, task, hand, envs, protocol, the curve's last chunk, the quick evaluation."""
     build, curve = infos["build"], infos["curve"]
     if not curve:
         raise SystemExit(f"{run / 'checkpoint.pt'}: the curve is empty (no chunk finished)")
-    last = curve[-1]
     sim = list(build.get("sim") or [])
     row = {
         "method": infos.get("method", build["method"]),
@@ -103,28 +92,10 @@ def row_of(infos: dict, run: Path) -> dict:
         "seed": build.get("seed"),
         "sim": sim,
         "sim_resolved": R.sim_resolved(sim),
-        "iterations": last["iteration"],
-        "env_steps": last["env_steps"],
-        "success_rate": last["success_rate"],
-        "mean_angle_rad": last["mean_angle"],
-        "train_minutes": last.get("minutes"),
-        "curve": curve,
+        **R.train_figures(curve),
     }
-    for k in ("exploded", "row_overflow", "contact_overflow"):
-        if k in last:
-            row[k] = int(sum(c.get(k) or 0 for c in curve))
     if (run / "eval.json").exists():
-        ev = json.loads((run / "eval.json").read_text())
-        keep = ("success_rate", "episodes", "per_object")
-        row["eval"] = {
-            k: {
-                **{f: v[f] for f in keep if f in v},
-                "mean_angle_rad": v["mean_angle"],
-                "policy": v.get("policy", "mean"),
-            }
-            for k, v in ev.items()
-            if isinstance(v, dict) and "success_rate" in v
-        }
+        row["eval"] = R.eval_figures(json.loads((run / "eval.json").read_text()))
     return row
 
 
@@ -139,6 +110,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
 
     infos = load_run(a.run)
+    run_py = run_script()
     row = row_of(infos, a.run)
     if a.device_name:
         device = {"name": a.device_name, "gpu": R.gpu_slug(a.device_name), "count": 1}
@@ -161,18 +133,16 @@ def main(argv=None) -> int:
         "commit": a.commit or R.git_commit(ROOT),
         "device": device,
         "versions": R.versions(),
-        "command": [command_of(infos["args"], run_defaults())],
+        "command": [command_of(infos["args"], vars(run_py.parse_args([])))],
         "settings": {k: row[k] for k in ("preset", "env", "sim") if row[k]}
         | ({"protocol": row["protocol"]} if row["protocol"] != "default" else {}),
         "figures": [row],
-        "files": {"curve.csv": "the run's curve (one row per chunk)"},
+        "files": {"curve.csv": "the run's curve (one row per chunk)", "curve.json": "the same as JSON"},
     }
     if a.notes:
         result["notes"] = a.notes
     a.out.mkdir(parents=True, exist_ok=True)
-    from dexmani_warp.atomic import atomic_write_text
-
-    atomic_write_text(a.out / "curve.csv", curve_csv(row["curve"]))
+    run_py.write_curve(str(a.out), row["curve"])
     path = R.write(a.out, result)
     print(f"[train_result] {path}: {topic}; success {row['success_rate']:.3f} at {row['env_steps']} steps")
     return 0
