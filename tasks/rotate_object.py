@@ -13,11 +13,29 @@ from dexmani_warp.quat import quat_mul, quat_rotate
 from .base import wrap_angle
 from .cfg import RotateRewardCfg, TaskCfg
 from .rewards import rotate_reward
+from .scene import Scene
 from .unscrew_cap import RevoluteObjectEnv
+
+#: [m] height of the lowest active fingertip point above the object's top at the action-0 pose. The shared
+#: placement puts the mean fingertip at the object's mid-height, which leaves LEAP's index and middle tips
+#: 2-3 cm from the axis, inside every object: a free object was knocked 1.1-3.4 cm away in the control step
+#: the fingers reached that pose (docs/tasks.md, "Rotate Object at rest"). 1.5 cm: a fingertip pad's radius
+#: (about 1 cm) and a margin.
+TIP_CLEARANCE = 0.015
 
 
 class RotateObjectEnv(RevoluteObjectEnv):
-    """Rotate Object; reuses the manifest/scene code of the revolute tasks, with a free-body task state."""
+    """Rotate Object; reuses the manifest/scene code of the revolute tasks, with a free-body task state.
+
+    Each world's hand is raised until its fingertips at the action-0 pose (mid-range joints) lie
+    ``TIP_CLEARANCE`` above the object (``lift_clear_of_object``), so an episode of action 0 leaves the
+    object where it was placed.
+    """
+
+    def _build_scene(self) -> Scene:
+        scene = super()._build_scene()
+        lift_clear_of_object(scene, TIP_CLEARANCE)
+        return scene
 
     def _init_task(self) -> None:
         n, dev = self.num_envs, self.device
@@ -88,6 +106,44 @@ class RotateObjectEnv(RevoluteObjectEnv):
         return torch.cat(
             [base, self.tilt[:, None], self.drift[:, None], self._body_qd[:, self._obj_local]], -1
         )
+
+
+def lift_clear_of_object(scene: Scene, clearance: float) -> None:
+    """Raise each world's hand (its root joint frame and ``scene.wrist_pose``) so that at the action-0 pose
+    (mid-range joints) its lowest active fingertip point lies ``clearance`` [m] above the object's top; a
+    hand already that high stays. Forward kinematics of the built model, any hand; in place."""
+    import newton
+    import numpy as np
+    import warp as wp
+
+    model, spec, n = scene.model, scene.spec, len(scene.wrist_pose)
+    d = spec.num_dofs
+    mid = 0.5 * (np.asarray(spec.joint_lower) + np.asarray(spec.joint_upper))
+    q = model.joint_q.numpy()
+    saved = q.copy()
+    cpw = scene.coords_per_world
+    for w in range(n):
+        q[w * cpw + scene.hand_coord : w * cpw + scene.hand_coord + d] = mid
+    model.joint_q.assign(q)
+    state = model.state()
+    newton.eval_fk(model, model.joint_q, model.joint_qd, state)
+    model.joint_q.assign(saved)
+    bq = state.body_q.numpy()  # [bodies, 7] world poses
+    low = np.full(n, np.inf)
+    for w in range(n):
+        for s, body in enumerate(scene.tip_body[w]):
+            if body < 0:
+                continue
+            off = spec.fingertip_offsets[s] or (0.0, 0.0, 0.0)
+            x = wp.transform(wp.vec3(*bq[body, :3]), wp.quat(*bq[body, 3:]))
+            low[w] = min(low[w], float(wp.transform_point(x, wp.vec3(*off))[2]))
+    dz = np.maximum(scene.object_top + clearance - low, 0.0).astype(np.float32)
+    joints_per_world = model.joint_count // n
+    root = np.arange(n) * joints_per_world + scene.hands[0].joint_offset
+    xp = model.joint_X_p.numpy()
+    xp[root, 2] += dz
+    model.joint_X_p.assign(xp)
+    scene.wrist_pose[:, 2] += dz
 
 
 def default_cfg(**kw) -> TaskCfg:
