@@ -1,9 +1,10 @@
 """DexRotationEnv: N Newton worlds (one hand, one object each) as an rsl_rl ``VecEnv`` (rsl-rl-lib 5.5.1).
 
-Per control step (20 Hz): actions -> joint targets (zero-copy into ``control.joint_target_q``) -> the
-captured substep loop (collide + SolverMuJoCo step, then SensorContact, fingertip Jacobians) -> torch
-observations, reward, dones -> masked reset of the worlds that ended. No host sync in the step.
-Subclasses (one module per task) provide the objects, the task angle, the reward and the failure test.
+Per control step (``SimCfg.control_hz``): actions -> joint targets (zero-copy into
+``control.joint_target_q``) -> the captured substep loop (collide + SolverMuJoCo step, then SensorContact,
+fingertip Jacobians) -> torch observations, reward, dones -> masked reset of the worlds that ended. No host
+sync in the step. Subclasses (one module per task) provide the objects, the task angle, the reward and the
+failure test.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ class DexRotationEnv(VecEnv):
 
     Observation groups: ``policy`` [N, 2D+5+D] = noisy joint positions and velocities, sensed tactile
     contacts and the last action (PPO's input; methods add their own groups in ``rl.wrappers``); ``critic``
-    = the privileged state when ``TaskCfg.privileged_critic``, else the same as ``policy``.
+    = the privileged state when ``TaskCfg.privileged_critic``, else the same as ``policy``; ``joints`` [N, 2D]
+    = VTDexManip's PPO input, joint positions scaled to [-1, 1] and 0.2 x velocities (``PPOCfg.actor_obs``).
     """
 
     # the desired rotation, world frame, right-hand rule: theta grows when the object turns about this axis
@@ -92,7 +94,10 @@ class DexRotationEnv(VecEnv):
         f32 = {"dtype": torch.float32, "device": dev}
         self._lo = torch.tensor(self.hand.joint_lower, **f32)
         self._hi = torch.tensor(self.hand.joint_upper, **f32)
-        self._q0 = torch.tensor(self.hand.default_q, **f32)
+        # the reset pose: the hand's default pose, or every joint at 0 (clipped to its limits) where the hand
+        # starts as VTDexManip's does (TaskCfg.hand_placement "vtdexmanip": a flat open hand)
+        q0 = np.zeros(d) if cfg.hand_placement == "vtdexmanip" else np.asarray(self.hand.default_q)
+        self._q0 = torch.tensor(np.clip(q0, self.hand.joint_lower, self.hand.joint_upper), **f32)
         self.active = torch.tensor(self.hand.active_slots, dtype=torch.bool, device=dev)
         names = list(self.hand.joint_names)
         mim = [
@@ -148,6 +153,9 @@ class DexRotationEnv(VecEnv):
         # sensed contacts on active fingers whose true force is at or below the threshold, and the
         # finger-steps with no true contact (their ratio is the sensor's phantom-contact rate)
         keys += ("tactile_phantom", "tactile_free")
+        # world-steps, the sensed contacts summed over them and the world-steps with >= 2 sensed contacts
+        # (contacts per state, the share of two-contact states the guidance needs)
+        keys += ("states", "tactile_sum", "tactile_two")
         self.stats = {k: torch.zeros((), **f32) for k in keys}
         self._graph = None
         self._use_graph = cfg.sim.use_graph  # turned off if the capture fails (with a warning)
@@ -307,6 +315,10 @@ class DexRotationEnv(VecEnv):
         free = self.active & ~self.contact
         self.stats["tactile_phantom"] += (self.tactile & free).float().sum()
         self.stats["tactile_free"] += free.float().sum()
+        sensed = self.tactile.sum(-1)
+        self.stats["states"] += self.num_envs
+        self.stats["tactile_sum"] += sensed.sum().float()
+        self.stats["tactile_two"] += (sensed >= 2).float().sum()
         self.m_t = self._manip(self.kin.pos, self.kin.jac, self.tactile, validate=False)[1]
 
     def simulate(self, actions: torch.Tensor | None = None) -> None:
@@ -420,12 +432,19 @@ class DexRotationEnv(VecEnv):
         m = mask[:, None]
         if self.cfg.reset.wrist_pos_noise > 0 or self.cfg.reset.wrist_rot_noise > 0:
             self._place_wrists(mask)
+        rc = self.cfg.reset
         u = torch.rand(n, d, generator=self._gen, device=self.device) * 2.0 - 1.0
-        q_new = torch.clamp(self._q0 + self.cfg.reset.joint_noise * u, self._lo, self._hi)
+        q_new = self._q0 + rc.joint_noise * u
+        if rc.joint_range_noise > 0:  # VTDexManip: q0 + f * U(lo - q0, hi - q0)
+            u01 = torch.rand(n, d, generator=self._gen, device=self.device)
+            q_new = q_new + rc.joint_range_noise * (self._lo - self._q0 + u01 * (self._hi - self._lo))
+        q_new = torch.clamp(q_new, self._lo, self._hi)
         hq = self._q[:, self._hc : self._hc + d]
         hq.copy_(torch.where(m, q_new, hq))
         hqd = self._qd[:, self._hd : self._hd + d]
-        hqd.copy_(torch.where(m, torch.zeros_like(hqd), hqd))
+        qd_new = torch.zeros_like(hqd)
+        if rc.joint_vel_noise > 0:
+            qd_new = rc.joint_vel_noise * (torch.rand(n, d, generator=self._gen, device=self.device) * 2 - 1)
         self._q_tar = torch.where(m, q_new, self._q_tar)
         self._tgt[:, self._hc : self._hc + d] = self._q_tar
         self._reset_object(mask)
@@ -433,6 +452,7 @@ class DexRotationEnv(VecEnv):
         bad = mask & ~(torch.isfinite(self._q).all(-1) & torch.isfinite(self._qd).all(-1))
         self._q.copy_(torch.where(bad[:, None], torch.zeros_like(self._q), self._q))
         self._qd.copy_(torch.where(mask[:, None], torch.zeros_like(self._qd), self._qd))
+        hqd.copy_(torch.where(m, qd_new, hqd))  # the hand's reset velocities (after the clearing above)
         if self._warm is not None:
             self._warm.copy_(torch.where(mask[:, None], torch.zeros_like(self._warm), self._warm))
         self._art_mask.copy_(mask.repeat_interleave(self.art_per_world))
@@ -461,6 +481,10 @@ class DexRotationEnv(VecEnv):
             qn = q + o.joint_pos_noise * torch.randn(q.shape, generator=self._gen, device=self.device)
             qdn = qd + o.joint_vel_noise * torch.randn(qd.shape, generator=self._gen, device=self.device)
         policy = torch.cat([qn, qdn, self.tactile.float(), self.last_action], -1)
+        # VTDexManip's PPO input (base/shadow_hand.py compute_robot_state: unscale(q) to [-1, 1], 0.2 x qdot,
+        # clipped to +-5 as its clip_observations): PPO's actor and critic under the paper protocol
+        span = (self._hi - self._lo).clamp_min(1e-6)
+        joints = torch.cat([2.0 * (qn - self._lo) / span - 1.0, 0.2 * qdn], -1).clamp(-5.0, 5.0)
         if self.cfg.privileged_critic:
             tips = self.kin.pos.reshape(self.num_envs, 15)
             privileged = [self.last_action, tips, self.m_t, self.task_axis, self._object_obs()]
@@ -469,9 +493,11 @@ class DexRotationEnv(VecEnv):
         else:
             critic = policy
         # insurance for long runs: a non-finite entry would abort rsl_rl's NaN check for all worlds
-        policy, critic = (torch.nan_to_num(x, 0.0, 1e4, -1e4) for x in (policy, critic))
+        policy, critic, joints = (torch.nan_to_num(x, 0.0, 1e4, -1e4) for x in (policy, critic, joints))
         return TensorDict(
-            {"policy": policy, "critic": critic}, batch_size=[self.num_envs], device=self.device
+            {"policy": policy, "critic": critic, "joints": joints},
+            batch_size=[self.num_envs],
+            device=self.device,
         )
 
     def take_row_overflow(self) -> torch.Tensor:

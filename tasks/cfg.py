@@ -13,7 +13,10 @@ class SimCfg:
     # physics step [s]: 12 substeps per 20 Hz control step; 1/120 nearly doubles the dt check's force error
     # and 1/480 halves the control rate (docs/tasks.md "Why these settings")
     dt: float = 1.0 / 240.0
-    control_hz: float = 20.0  # policy rate [Hz] (supplement)
+    # policy rate [Hz]: 20 (ours, 12 substeps); the `paper` protocol takes VTDexManip's 60 Hz
+    # (config/task_env/bottle_cap.yaml: sim.dt 1/60, controlFrequencyInv 1, one physics step per action),
+    # here 4 substeps of ``dt`` (our physics step stays 1/240 for the dt check's force accuracy)
+    control_hz: float = 20.0
     # MuJoCo solver iterations, a cap: at 8192 worlds the loop runs until the slowest world converges, so the
     # cap is the solver's cost; 5 is as accurate as 10 on the dt check at scale and 1.16x as fast
     iterations: int = 5
@@ -155,6 +158,11 @@ class ResetCfg:
     """Per-episode randomization of the initial state."""
 
     joint_noise: float = 0.15  # U(-a, a) [rad] added to the hand's default pose (clipped to limits)
+    # a share f of each joint's range: q = q0 + f * U(lo - q0, hi - q0), VTDexManip's reset
+    # (bottle_cap.py _reset_hand, bottle_cap.yaml resetDofPosRandomInterval 0.05); added to joint_noise
+    joint_range_noise: float = 0.0
+    # U(-a, a) [rad/s] joint velocity at reset (bottle_cap.yaml resetDofVelRandomInterval 0.1); 0 = at rest
+    joint_vel_noise: float = 0.0
     # the wrist's pose per episode: U(-a, a) [m] on each world axis, and a turn about a random axis by
     # U(-b, b) [rad] about the wrist origin (VTDexManip: +-1 cm root); 0 = the nominal pre-grasp, where the
     # mean fingertip sits on the object's axis at action 0
@@ -214,7 +222,33 @@ class TaskCfg:
     objects_root: str = ""  # objects folder holding <task>/<split>/manifest.json ("" = assets_usd/objects)
     episode_length: int = 500  # control steps
     success_angle: float = 2.0 * math.pi  # [rad] about the task axis, unwrapped
-    palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object
+    palm_clearance: float = 0.03  # [m] between the palm plane and the top of the object ("pregrasp")
+    # where the wrist sits (tasks/scene.py), both palm down:
+    # "pregrasp" (ours): action 0 (mid-range joints) puts the mean fingertip on the object's axis at
+    #   mid-height of the moving part, the palm palm_clearance above its top: the fingers touch at action 0;
+    # "vtdexmanip" (bottle_cap.py / bottle_cap.yaml: hand root 0.216-0.230 m above the table, every joint 0
+    #   at reset): on cap and faucet the flat hand (every joint at 0, clipped to its limits) with its mean
+    #   fingertip pad placement_height above the object's top and placement_overhang past its rim along the
+    #   fingers (wrist +x), centred on the axis across them: the flat fingers lie above the cap, touching
+    #   nothing. Rotate Object keeps "pregrasp" (VTDexManip has no such task to take a pose from)
+    hand_placement: str = "pregrasp"
+    placement_height: float = 0.06  # [m] mean fingertip pad over the object's top (VTDexManip: ~6 cm)
+    placement_overhang: float = 0.055  # [m] mean fingertip past the object's rim (VTDexManip: 5-6 cm)
+    # the hand's joint drives: "asset" = the gains, damping and effort limits the hand's USD sets (LEAP: kp 3
+    # N·m/rad, effort 0.95 N·m); "vtdexmanip" = VTDexManip's Shadow drive (open_ai_assets/hand/shared.xml:
+    # finger kp 1 N·m/rad, damping 0.1, armature 0.001, effort 0.9 N·m) times s = this hand's finger length /
+    # the Shadow's, the same fingertip force per radian of joint error and at the effort limit
+    # (dexmani_warp/hands/drive.py)
+    hand_drive: str = "asset"
+    # gravity on the hand's bodies (MuJoCo gravcomp 0); False = compensated, as VTDexManip's
+    # (base/shadow_hand.py: hand_asset_options.disable_gravity = True)
+    hand_gravity: bool = True
+    # the hinge's damping and dry friction (cap, faucet): "manifest" = the object manifest's per object
+    # (caps: damping 0.05-0.1 N·m·s/rad, friction 0.001-0.005 N·m); "vtdexmanip" = VTDexManip's: cap damping
+    # 0.1 N·m·s/rad (bottle_cap.py overrides the URDF's), no friction; faucet damping 0.1, friction the
+    # manifest's (screw_faucet.py's friction 0.5 is a PhysX coefficient on the joint's constraint force, no
+    # torque; docs/tasks.md). The inertia stays the manifest's (I/c 0.1-0.3 ms, inside VTDexManip's 0.03-2)
+    object_joint: str = "manifest"
     action_ema: float = 1.0  # target smoothing: q_tar = ema·new + (1-ema)·old (1 = none)
     # critic input: True = asymmetric actor-critic (true joint state, noise-free contacts and forces,
     # fingertip points, m_t and the object's state); False = the critic sees what the actor sees. The same
@@ -230,6 +264,20 @@ class TaskCfg:
     reward: CapRewardCfg | RotateRewardCfg = field(default_factory=CapRewardCfg)
 
     def __post_init__(self) -> None:
+        choices = {
+            "hand_placement": ("pregrasp", "vtdexmanip"),
+            "hand_drive": ("asset", "vtdexmanip"),
+            "object_joint": ("manifest", "vtdexmanip"),
+        }
+        for name, allowed in choices.items():
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"TaskCfg.{name}: expected one of {allowed}, got {getattr(self, name)!r}")
+        for name in ("placement_height", "placement_overhang"):
+            if not getattr(self, name) >= 0.0:
+                raise ValueError(f"TaskCfg.{name}: must be >= 0 [m], got {getattr(self, name)}")
+        for name in ("joint_range_noise", "joint_vel_noise"):
+            if not getattr(self.reset, name) >= 0.0:
+                raise ValueError(f"ResetCfg.{name}: must be >= 0, got {getattr(self.reset, name)}")
         if self.task not in ("cap", "rotate", "faucet"):
             raise ValueError(f"TaskCfg.task: expected cap | rotate | faucet, got {self.task!r}")
         if self.split not in ("seen", "unseen", "all"):
@@ -253,57 +301,106 @@ class TaskCfg:
         self.sim.substeps  # noqa: B018 - validates dt against the control rate
 
 
-# Experiment protocols: TaskCfg settings that an experiment fixes for every method (train/run.py --protocol).
-# "paper": what VTDexManip's environments (which the paper adapts) give PPO: no privileged critic, action
-# noise 0.05, a wider reset of the hand's joints; docs/experiments.md has the calibration runs behind it.
+# Experiment protocols: settings that an experiment fixes for every method (train/run.py --protocol), as
+# FIELD: value entries: TaskCfg fields, ``reset.*`` / ``obs.*`` / ``sim.*`` for ResetCfg / ObsCfg / SimCfg,
+# ``ppo.*`` for the PPO baseline (``ppo.preset`` the rl/ppo.py preset, other names PPOCfg fields; the guided
+# methods keep their own inputs). A run records a copy (rl/build.py BuildCfg.protocol_settings) and rebuilds
+# its env from it, so changing an entry here never changes what an existing checkpoint trained on.
+# "paper": VTDexManip's value wherever the paper is silent (LQTS/VTDexManip tv_tasks/tasks/bottle_cap.py,
+# screw_faucet.py, config/task_env/bottle_cap.yaml, config/algos/ppo/bottle_cap.yaml); docs/experiments.md
+# has the table and the calibration runs.
 PROTOCOLS: dict[str, dict] = {
     "default": {},
     "paper": {
-        "privileged_critic": False,
-        "action_noise": 0.05,
-        "reset.joint_noise": 0.3,
-        "reset.wrist_pos_noise": 0.01,
-        "reset.wrist_rot_noise": 0.1,
-        "reset.object_dynamics_scale": 2.0,
+        "privileged_critic": False,  # ppo/bottle_cap.yaml learn.asymmetric: False
+        "action_noise": 0.05,  # bottle_cap.yaml task.randomization_params.actions.range [0, 0.05]
+        "reset.joint_noise": 0.0,  # the reset draws a share of each joint's range instead:
+        "reset.joint_range_noise": 0.05,  # bottle_cap.yaml resetDofPosRandomInterval 0.05
+        "reset.joint_vel_noise": 0.1,  # resetDofVelRandomInterval 0.1 [rad/s]
+        "reset.wrist_pos_noise": 0.01,  # startPositionNoise 0.01 [m] on the hand root
+        "reset.wrist_rot_noise": 0.0,  # startRotationNoise 0.0
+        "reset.object_dynamics_scale": 1.0,  # one damping for every cap, not randomised (bottle_cap.py)
+        "hand_placement": "vtdexmanip",  # flat hand above the cap (bottle_cap.py hand_start_pose)
+        "hand_drive": "vtdexmanip",  # Shadow finger kp 1, damping 0.1, effort 0.9, scaled to the hand
+        "hand_gravity": False,  # base/shadow_hand.py hand_asset_options.disable_gravity = True
+        "object_joint": "vtdexmanip",  # cap damping 0.1, no friction (bottle_cap.py)
+        "sim.control_hz": 60.0,  # sim.dt 1/60, controlFrequencyInv 1
+        "ppo.preset": "paper",  # ppo/bottle_cap.yaml: 32 steps, 10 epochs, 4 minibatches, gamma 0.96
+        # base/shadow_hand.py compute_robot_state: unscale(q) and 0.2 qdot only (obs_type Base, 48 values
+        # for the Shadow's 24 joints); the critic the same (asymmetric False)
+        "ppo.actor_obs": "joints",
+        "ppo.critic_obs": "joints",
     },
 }
 
 
-def task_overrides(items: list[str] | tuple[str, ...] = (), protocol: str = "default") -> dict:
-    """``make_env`` keyword overrides from a protocol and ``field=value`` strings
-    (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``); later items
-    win."""
-    from dataclasses import fields, replace
-
+def protocol_settings(protocol: str) -> dict:
+    """A copy of ``PROTOCOLS[protocol]`` (FIELD: value), the settings a run records when it starts."""
     if protocol not in PROTOCOLS:
         raise ValueError(f"--protocol {protocol!r}: expected one of {sorted(PROTOCOLS)}")
-    flat = {k: str(v) for k, v in PROTOCOLS[protocol].items()}
+    return dict(PROTOCOLS[protocol])
+
+
+def _merged(items, protocol: str, settings: dict | None) -> dict[str, str]:
+    """The protocol's settings (``settings`` if given, else ``PROTOCOLS[protocol]``) with ``field=value``
+    strings applied, later items winning: FIELD -> text."""
+    base = protocol_settings(protocol) if settings is None else settings
+    flat = {k: str(v) for k, v in base.items()}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep:
             raise ValueError(f"--env {item!r}: expected field=value")
         flat[key] = text
-    groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg}
-    out, sub = {}, {"reset": {}, "obs": {}}
-    for key, text in flat.items():
+    return flat
+
+
+def _parse(key: str, text: str, kind: str):
+    """``text`` as a value of dataclass field type ``kind`` (bool | int | float | str | float | None);
+    ``1/60``-style fractions for floats."""
+    try:
+        if kind == "bool":
+            if text.lower() not in ("true", "false", "1", "0"):
+                raise ValueError(text)
+            return text.lower() in ("true", "1")
+        if kind == "int":
+            return int(text)
+        if kind in ("float", "float | None"):
+            num, _, den = text.partition("/")
+            return float(num) / float(den) if den else float(num)
+        return text
+    except (ValueError, ZeroDivisionError):
+        raise ValueError(f"{key}={text}: {text!r} is not a valid {kind}") from None
+
+
+def task_overrides(
+    items: list[str] | tuple[str, ...] = (),
+    protocol: str = "default",
+    settings: dict | None = None,
+    sim: list[str] | tuple[str, ...] = (),
+) -> dict:
+    """``make_env`` keyword overrides from a protocol and ``field=value`` strings
+    (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``,
+    ``sim.control_hz=20``); later items win. ``settings``: the protocol's recorded settings (a
+    checkpoint's), instead of ``PROTOCOLS[protocol]``. ``sim``: ``--sim`` strings, applied over the
+    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``ppo_overrides``), skipped
+    here."""
+    from dataclasses import fields, replace
+
+    groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg, "sim": SimCfg}
+    out, sub = {}, {"reset": {}, "obs": {}, "sim": {}}
+    for key, text in _merged(items, protocol, settings).items():
         grp, _, name = key.rpartition(".")
+        if grp == "ppo":
+            continue
         cls = groups.get(grp)
         types = {f.name: f.type for f in fields(cls)} if cls else {}
-        if name not in types or types[name] not in ("bool", "int", "float", "str"):
-            allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float")]
+        if name not in types or types[name] not in ("bool", "int", "float", "str", "float | None"):
+            allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float", "str")]
             raise ValueError(
-                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.* for ResetCfg, ObsCfg)"
+                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.* for "
+                "ResetCfg, ObsCfg, SimCfg and the PPO baseline)"
             )
-        kind = types[name]
-        try:
-            if kind == "bool":
-                if text.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError(text)
-                value = text.lower() in ("true", "1")
-            else:
-                value = {"int": int, "float": float, "str": str}[kind](text)
-        except ValueError:
-            raise ValueError(f"--env {key}={text}: {text!r} is not a valid {kind}") from None
+        value = _parse(f"--env {key}", text, types[name])
         if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
             raise ValueError(f"--env {key}: set by its own command-line option")
         (sub[grp] if grp else out)[name] = value
@@ -311,32 +408,48 @@ def task_overrides(items: list[str] | tuple[str, ...] = (), protocol: str = "def
         out["reset"] = replace(ResetCfg(), **sub["reset"])
     if sub["obs"]:
         out["obs"] = replace(ObsCfg(), **sub["obs"])
+    if sub["sim"] or sim:
+        out["sim"] = sim_cfg_from_strings(list(sim), base=sub["sim"])
     return out
 
 
-def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:
-    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=20``)."""
+def ppo_overrides(
+    items: list[str] | tuple[str, ...] = (), protocol: str = "default", settings: dict | None = None
+) -> tuple[str | None, dict]:
+    """-> (the PPO preset the protocol fixes or None, PPOCfg field overrides) from the ``ppo.*`` entries of
+    the protocol's settings and of ``items`` (``ppo.actor_obs=policy``, ``ppo.preset=throughput``)."""
+    from dataclasses import fields
+
+    from dexmani_warp.rl.ppo import PRESETS, PPOCfg
+
+    types = {f.name: f.type for f in fields(PPOCfg)}
+    preset, out = None, {}
+    for key, text in _merged(items, protocol, settings).items():
+        grp, _, name = key.rpartition(".")
+        if grp != "ppo":
+            continue
+        if name == "preset":
+            if text not in PRESETS:
+                raise ValueError(f"--env {key}={text}: expected one of {sorted(PRESETS)}")
+            preset = text
+        elif types.get(name) in ("bool", "int", "float", "str"):
+            out[name] = _parse(f"--env {key}", text, types[name])
+        else:
+            allowed = ["preset"] + [k for k, t in types.items() if t in ("bool", "int", "float", "str")]
+            raise ValueError(f"--env {key}={text}: unknown PPO setting (ppo.*: {allowed})")
+    return preset, out
+
+
+def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | None = None) -> SimCfg:
+    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=20``),
+    applied over ``base`` (SimCfg fields, e.g. the protocol's ``sim.*`` settings)."""
     from dataclasses import fields
 
     types = {f.name: f.type for f in fields(SimCfg)}
-    kw = {}
+    kw = dict(base or {})
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or key not in types:
             raise ValueError(f"--sim {item!r}: expected field=value with field one of {sorted(types)}")
-        kind = types[key]
-        try:
-            if kind == "bool":
-                if text.lower() not in ("true", "false", "1", "0"):
-                    raise ValueError(text)
-                kw[key] = text.lower() in ("true", "1")
-            elif kind == "int":
-                kw[key] = int(text)
-            elif kind in ("float", "float | None"):
-                num, _, den = text.partition("/")
-                kw[key] = float(num) / float(den) if den else float(num)
-            else:
-                kw[key] = text
-        except ValueError:
-            raise ValueError(f"--sim {item!r}: {text!r} is not a valid {kind} for SimCfg.{key}") from None
+        kw[key] = _parse(f"--sim {key}", text, types[key])
     return SimCfg(**kw)

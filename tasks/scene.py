@@ -139,11 +139,12 @@ def apply_hand_collider_options(builder: newton.ModelBuilder, shapes, sim) -> No
         meshify_boxes(builder, shapes)
 
 
-def _mean_tip_in_wrist(spec, add_hand) -> np.ndarray:
-    """Mean active fingertip point [3] m, wrist frame, at mid-range joints (= action 0); FK of the hand."""
+def _mean_tip_in_wrist(spec, add_hand, q=None) -> np.ndarray:
+    """Mean active fingertip point [3] m, wrist frame, at joints ``q`` (default mid-range = action 0); FK of
+    the hand."""
     b = newton.ModelBuilder()
     inst = add_hand(b, spec, xform=wp.transform_identity())
-    q_mid = 0.5 * (np.asarray(spec.joint_lower) + np.asarray(spec.joint_upper))
+    q_mid = 0.5 * (np.asarray(spec.joint_lower) + np.asarray(spec.joint_upper)) if q is None else q
     for k, q in enumerate(q_mid):
         b.joint_q[inst.coord_offset + k] = float(q)
     m = b.finalize(device="cpu")
@@ -178,6 +179,23 @@ def _filter_fixed_bases_from_ground(builder, ground: int, base_bodies: np.ndarra
             builder.add_shape_collision_filter_pair(s, ground)
 
 
+def _apply_hand_options(builder: newton.ModelBuilder, inst, drive: dict | None, gravity: bool) -> None:
+    """The hand's drive (``drive``: per-joint stiffness, damping, effort_limit, armature, as
+    ``hands.drive.vtdexmanip_drive`` gives; None = the USD's) and, with ``gravity`` off, MuJoCo's gravity
+    compensation on every hand body (gravcomp 1: VTDexManip's hand has gravity disabled)."""
+    if drive is not None:
+        for k in range(inst.spec.num_dofs):
+            d = inst.dof_offset + k
+            builder.joint_target_ke[d] = drive["stiffness"][k]
+            builder.joint_target_kd[d] = drive["damping"][k]
+            builder.joint_effort_limit[d] = drive["effort_limit"][k]
+            builder.joint_armature[d] = drive["armature"][k]
+    if not gravity:
+        values = builder.custom_attributes["mujoco:gravcomp"].values
+        for b in range(inst.body_offset, inst.body_offset + inst.body_count):
+            values[b] = 1.0
+
+
 def build_scene(cfg: TaskCfg, entries: list) -> Scene:
     """Build the model: ``cfg.num_envs`` worlds, manifest entry ``entries[k]`` in one block of worlds."""
     from dexmani_warp.hands import add_hand, load_hand
@@ -185,6 +203,15 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
 
     spec = load_hand(cfg.hand)
     tip_c = _mean_tip_in_wrist(spec, add_hand)
+    # TaskCfg.hand_placement "vtdexmanip" on cap and faucet: the flat hand (every joint 0) above the object
+    above = cfg.hand_placement == "vtdexmanip" and cfg.task in ("cap", "faucet")
+    if above:
+        tip_c = _mean_tip_in_wrist(spec, add_hand, np.clip(0.0, spec.joint_lower, spec.joint_upper))
+    drive = None
+    if cfg.hand_drive == "vtdexmanip":
+        from dexmani_warp.hands.drive import vtdexmanip_drive
+
+        drive = vtdexmanip_drive(spec)
     n, k = cfg.num_envs, len(entries)
     if k == 0:
         raise ValueError(f"task {cfg.task!r}: no objects in split {cfg.split!r}")
@@ -204,15 +231,22 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
         t.default_shape_cfg.mu = cfg.sim.friction
         obj = add_object(t, entry, wp.transform_identity())
         meshify_primitives(t, obj.shapes)
-        # wrist palm down; at action 0 (mid-range joints) the mean fingertip sits on the object's axis at
-        # mid-height of the moving part, and the palm plane stays >= palm_clearance above the object's top
-        wx = entry.body_pos[0] - tip_c[0]
-        wy = entry.body_pos[1] + tip_c[1]  # wrist +y -> world -y
-        wz = max(entry.top_z + cfg.palm_clearance, entry.top_z - 0.5 * entry.height + tip_c[2])
+        # wrist palm down (wrist +x -> world +x, +y -> -y, +z -> -z). "pregrasp": at action 0 (mid-range
+        # joints) the mean fingertip sits on the object's axis at mid-height of the moving part, and the palm
+        # plane stays >= palm_clearance above the object's top. "vtdexmanip": the flat hand's mean fingertip
+        # placement_height above the top and placement_overhang past the rim, on the axis across the fingers
+        wy = entry.body_pos[1] + tip_c[1]
+        if above:
+            wx = entry.body_pos[0] + entry.radius + cfg.placement_overhang - tip_c[0]
+            wz = entry.top_z + cfg.placement_height + tip_c[2]
+        else:
+            wx = entry.body_pos[0] - tip_c[0]
+            wz = max(entry.top_z + cfg.palm_clearance, entry.top_z - 0.5 * entry.height + tip_c[2])
         wrist = wp.transform(wp.vec3(wx, wy, wz), PALM_DOWN)
         root = wp.transform_multiply(wrist, wp.transform_inverse(r2w))
         first_hand_shape = t.shape_count
         hands.append(add_hand(t, spec, xform=root))
+        _apply_hand_options(t, hands[-1], drive, cfg.hand_gravity)
         apply_hand_collider_options(t, range(first_hand_shape, t.shape_count), cfg.sim)
         placed.append(obj)
         main.replicate(t, int(count))

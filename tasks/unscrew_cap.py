@@ -16,6 +16,12 @@ from .cfg import CapRewardCfg, TaskCfg
 from .rewards import revolute_reward
 from .scene import Scene, build_scene
 
+# TaskCfg.object_joint "vtdexmanip": (damping [N·m·s/rad], dry friction [N·m] or None = the manifest's).
+# Cap: bottle_cap.py sets every cap's damping to 0.1 (its URDFs say 0.05) and no friction. Faucet:
+# screw_faucet.py damping 0.1; its friction 0.5 is PhysX's joint friction coefficient (a share of the force
+# the joint transmits, no torque), so the manifest's dry friction stays (docs/tasks.md)
+VTDEXMANIP_JOINT: dict[str, tuple[float, float | None]] = {"cap": (0.1, 0.0), "faucet": (0.1, None)}
+
 
 class RevoluteObjectEnv(DexRotationEnv):
     """Shared by Unscrew Cap and Turn Faucet: the object angle is one revolute joint coordinate."""
@@ -48,6 +54,14 @@ class RevoluteObjectEnv(DexRotationEnv):
         self._joint_friction = wp.to_torch(self.model.joint_friction)
         self._damping0 = self._joint_damping[self._obj_dof].clone()  # the manifest's values per world
         self._friction0 = self._joint_friction[self._obj_dof].clone()
+        if self.cfg.object_joint == "vtdexmanip":  # TaskCfg.object_joint: VTDexManip's hinge
+            damping, friction = VTDEXMANIP_JOINT[self.cfg.task]
+            self._damping0.fill_(damping)
+            if friction is not None:
+                self._friction0.fill_(friction)
+            self._joint_damping[self._obj_dof] = self._damping0
+            self._joint_friction[self._obj_dof] = self._friction0
+            self._publish_dynamics()
 
     def _randomise_dynamics(self, mask: torch.Tensor) -> None:
         """Worlds where ``mask`` draw the joint's damping and friction (ResetCfg.object_dynamics_scale)."""
@@ -56,6 +70,11 @@ class RevoluteObjectEnv(DexRotationEnv):
             u = torch.rand(self.num_envs, generator=self._gen, device=self.device) * 2 - 1
             new = base * torch.exp(ln * u)
             view[self._obj_dof] = torch.where(mask, new, view[self._obj_dof])
+        self._publish_dynamics()
+
+    def _publish_dynamics(self) -> None:
+        """Hand ``Model.joint_damping`` / ``joint_friction`` to MuJoCo-Warp (``dof_damping``,
+        ``dof_frictionloss``)."""
         # publish only the passive DOF forces (one kernel; notify_model_changed would also re-validate the
         # joint-limit gains on the host at every reset)
         publish = getattr(self.solver, "_update_joint_dof_friction_damping_properties", None)

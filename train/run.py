@@ -449,8 +449,17 @@ def curve_row(prev: dict | None, iteration: int, steps: int, stats: dict, minute
         "contact_overflow": int(stats["contact_overflow"]),
         # sensed contacts on fingers with no true contact, per such finger-step (ObsCfg's sensor model)
         "phantom_rate": round(stats["tactile_phantom"] / max(stats["tactile_free"], 1.0), 5),
+        # sensed contacts per state (world-step) and the share of states with >= 2 of them
+        "contacts_per_state": _ratio(stats, "tactile_sum"),
+        "two_contact_share": _ratio(stats, "tactile_two"),
         "minutes": prev["minutes"] + minutes,
     }
+
+
+def _ratio(stats: dict, key: str) -> float | None:
+    """``stats[key]`` per state of the chunk (None where the env does not count states)."""
+    states = stats.get("states", 0.0)
+    return round(stats[key] / states, 4) if states else None
 
 
 def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int) -> None:

@@ -42,6 +42,10 @@ class BuildCfg:
     sim: list[str] = field(default_factory=list)  # SimCfg overrides as FIELD=VALUE strings
     episode_length: int | None = None  # control steps per episode (None = the task's)
     protocol: str = "default"  # tasks.cfg.PROTOCOLS: the experiment's task settings, the same for all methods
+    # the protocol's settings as they were when the run started (FIELD: value); a checkpoint rebuilds its
+    # env from these, so a later change of PROTOCOLS never changes what an existing run was trained on.
+    # None = read PROTOCOLS[protocol] now (filled in on construction)
+    protocol_settings: dict | None = None
     env: list[str] = field(default_factory=list)  # TaskCfg / reset.* / obs.* overrides after the protocol
     run_name: str = ""
 
@@ -50,9 +54,24 @@ class BuildCfg:
             raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
         if self.method != "ppo" and not self.prior:
             raise ValueError(f"method {self.method!r}: needs a frozen prior file (BuildCfg.prior)")
+        if self.protocol_settings is None:
+            from dexmani_warp.tasks.cfg import protocol_settings
+
+            self.protocol_settings = protocol_settings(self.protocol)
+        from dexmani_warp.tasks.cfg import ppo_overrides
+
+        # a protocol that fixes the PPO preset (ppo.preset, --env ppo.preset=...) sets it for every run
+        fixed, _ = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
+        if fixed is not None:
+            self.preset = fixed
 
     def ppo(self) -> PPOCfg:
-        return ppo_preset(self.preset, **self.ppo_overrides)
+        """The preset's PPOCfg with the protocol's ``ppo.*`` settings and --env ppo.* entries, then
+        ``ppo_overrides``."""
+        from dexmani_warp.tasks.cfg import ppo_overrides
+
+        _, proto = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
+        return ppo_preset(self.preset, **{**proto, **self.ppo_overrides})
 
     @property
     def envs(self) -> int:
@@ -60,16 +79,15 @@ class BuildCfg:
 
     def env_overrides(self) -> dict:
         """TaskCfg overrides shared by the training and evaluation envs (a bad --sim string raises here)."""
-        from dexmani_warp.tasks.cfg import sim_cfg_from_strings
-
-        kw: dict = {"objects_root": self.objects_root}
-        if self.sim:
-            kw["sim"] = sim_cfg_from_strings(list(self.sim))
-        if self.episode_length:
-            kw["episode_length"] = self.episode_length
         from dexmani_warp.tasks.cfg import task_overrides
 
-        kw.update(task_overrides(list(self.env), self.protocol))
+        kw: dict = {"objects_root": self.objects_root}
+        if self.episode_length:
+            kw["episode_length"] = self.episode_length
+        # the protocol's sim.* settings, then --sim (SimCfg), then --env entries
+        kw.update(
+            task_overrides(list(self.env), self.protocol, settings=self.protocol_settings, sim=self.sim)
+        )
         return kw
 
     def to_dict(self) -> dict:

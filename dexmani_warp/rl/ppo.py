@@ -11,6 +11,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+OBS_GROUPS = ("policy", "critic", "joints")  # the task env's groups (tasks/base.py get_observations)
+
 
 @dataclass
 class PPOCfg:
@@ -36,10 +38,21 @@ class PPOCfg:
     # running mean / std of the inputs: joint angles, velocities, fingertip positions, forces and m_t differ
     # in scale and unit
     obs_normalization: bool = True
+    # the task env's observation groups PPO's actor and critic read (the guided methods choose their own,
+    # rl/methods.py): "policy" = joint positions and velocities, sensed tactile, last action; "critic" =
+    # the privileged state (TaskCfg.privileged_critic) or "policy"; "joints" = VTDexManip's PPO input
+    # (base/shadow_hand.py compute_robot_state: joint positions scaled to [-1, 1] and 0.2 x velocities)
+    actor_obs: str = "policy"
+    critic_obs: str = "critic"
     save_interval: int = 50  # iterations between checkpoints
     # rsl_rl's NaN check of every observation group, rewards and dones: a host sync per group and step. Off:
     # the task envs return finite values by construction (nan_to_num, exploded worlds reset and counted)
     check_for_nan: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("actor_obs", "critic_obs"):
+            if getattr(self, name) not in OBS_GROUPS:
+                raise ValueError(f"PPOCfg.{name}: expected one of {OBS_GROUPS}, got {getattr(self, name)!r}")
 
     def to_runner_cfg(self, run_name: str = "", logger: str = "tensorboard") -> dict:
         """The ``train_cfg`` dict of rsl_rl's ``OnPolicyRunner`` (actor and critic as separate MLPModels)."""
@@ -54,7 +67,7 @@ class PPOCfg:
             "run_name": run_name,
             "logger": logger,
             "check_for_nan": self.check_for_nan,
-            "obs_groups": {"actor": ["policy"], "critic": ["critic"]},
+            "obs_groups": {"actor": [self.actor_obs], "critic": [self.critic_obs]},
             "algorithm": {
                 "class_name": "PPO",
                 "learning_rate": self.learning_rate,

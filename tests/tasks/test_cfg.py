@@ -85,7 +85,8 @@ def test_protocols_and_task_overrides():
 
     assert task_overrides() == {}
     kw = task_overrides(protocol="paper")
-    assert kw["privileged_critic"] is False and kw["action_noise"] == 0.05 and kw["reset"].joint_noise == 0.3
+    assert kw["privileged_critic"] is False and kw["action_noise"] == 0.05
+    assert kw["reset"].joint_range_noise == 0.05 and kw["sim"].control_hz == 60.0
     items = ["reset.joint_noise=0.1", "obs.tactile_model=literal", "privileged_critic=1"]
     kw = task_overrides(items, "paper")
     assert kw["reset"].joint_noise == 0.1 and kw["obs"].tactile_model == "literal" and kw["privileged_critic"]
