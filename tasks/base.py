@@ -500,6 +500,49 @@ class DexRotationEnv(VecEnv):
             device=self.device,
         )
 
+    # per-world state a replica copies, beside the simulator's joint state, targets and warm start: the
+    # task's bookkeeping, the sensing of the last control step and the per-episode wrist pose. Index and
+    # geometry tensors (world_object, _root_joint, ref_point_body, ...) are never copied: they belong to the
+    # world, not to its state. Subclasses extend the tuple with their own task state.
+    _replica_state: tuple[str, ...] = (
+        "_q_tar", "last_action", "episode_length_buf", "theta", "theta_dot", "theta_max", "last_success",
+        "last_episode_angle", "tactile", "contact", "m_t", "wrist_pos", "wrist_quat", "task_axis",
+    )  # fmt: skip
+
+    def replicate_worlds(self, src: torch.Tensor, dst: torch.Tensor) -> None:
+        """Worlds ``dst`` [K] become exact copies of worlds ``src`` [K] (int64): joint state, joint targets,
+        MuJoCo's warm start, task and sensing state, the wrist pose and the object's joint dynamics that the
+        protocol draws per episode. Given the same action afterwards, a world and its replica step
+        identically (to float rounding). ``src`` and ``dst`` must hold the same object (ValueError, one host
+        sync). Random streams (action noise, observation noise) are not per world: a caller that needs
+        identical steps turns ``TaskCfg.action_noise`` off for them."""
+        src, dst = src.to(self.device).long(), dst.to(self.device).long()
+        if bool((self.world_object[src] != self.world_object[dst]).any()):
+            bad = int(torch.nonzero(self.world_object[src] != self.world_object[dst])[0, 0])
+            o_src, o_dst = int(self.world_object[src[bad]]), int(self.world_object[dst[bad]])
+            raise ValueError(
+                f"replicate_worlds: world {int(src[bad])} holds object {o_src}, world {int(dst[bad])} "
+                f"object {o_dst} (replicas need the same one)"
+            )
+        with self._stream():
+            for rows in (self._q, self._qd, self._tgt, self.forces.normal, self._kin_wrist):
+                rows[dst] = rows[src]
+            if self._warm is not None:
+                self._warm[dst] = self._warm[src]
+            for name in self._replica_state:
+                v = getattr(self, name)
+                v[dst] = v[src]
+            self._joint_X_p[self._root_joint[dst]] = self._joint_X_p[self._root_joint[src]]
+            notify = getattr(self.solver, "notify_model_changed", None)
+            if notify is not None:  # MuJoCo poses the fixed (mocap) hand roots from the joint frames
+                notify(newton.ModelFlags.JOINT_PROPERTIES)
+            self._replicate_task(src, dst)
+            newton.eval_fk(self.model, self._s0.joint_q, self._s0.joint_qd, self._s0)
+            self.kin.update(self._s0)
+
+    def _replicate_task(self, src: torch.Tensor, dst: torch.Tensor) -> None:
+        """Task hook of ``replicate_worlds``: copy per-world model data the task draws (after the state)."""
+
     def take_row_overflow(self) -> torch.Tensor:
         """[N] bool: the world's constraint rows overflowed ``SimCfg.njmax`` in a substep since the last call
         (``env.step`` calls it every control step; MuJoCo-Warp keeps the first ``njmax`` rows and drops the

@@ -10,7 +10,7 @@ import torch
 
 from dexmani_warp.quat import quat_mul, quat_rotate
 
-from .base import wrap_angle
+from .base import DexRotationEnv, wrap_angle
 from .cfg import RotateRewardCfg, TaskCfg
 from .rewards import rotate_reward
 from .scene import Scene
@@ -46,6 +46,9 @@ class RotateObjectEnv(RevoluteObjectEnv):
         self.tilt = torch.zeros(n, device=dev)
         self.drift = torch.zeros(n, device=dev)
         self._ez = torch.tensor([0.0, 0.0, 1.0], device=dev).expand(n, 3)
+
+    _replica_state = (*DexRotationEnv._replica_state, "_start", "_yaw_prev", "tilt", "drift")
+    _replicate_task = DexRotationEnv._replicate_task  # a free body: no per-episode joint dynamics
 
     def _reset_object(self, mask: torch.Tensor) -> None:
         n, r = self.num_envs, self.cfg.reset

@@ -82,6 +82,16 @@ class RevoluteObjectEnv(DexRotationEnv):
             raise RuntimeError("SolverMuJoCo: no _update_joint_dof_friction_damping_properties (newton 1.8)")
         publish()
 
+    _replica_state = (*DexRotationEnv._replica_state, "_angle0")
+
+    def _replicate_task(self, src: torch.Tensor, dst: torch.Tensor) -> None:
+        """The hinge's per-episode damping and friction (ResetCfg.object_dynamics_scale) go with a replica."""
+        if self.cfg.reset.object_dynamics_scale == 1.0:
+            return
+        for view in (self._joint_damping, self._joint_friction):
+            view[self._obj_dof[dst]] = view[self._obj_dof[src]]
+        self.solver._update_joint_dof_friction_damping_properties()
+
     def _reset_object(self, mask: torch.Tensor) -> None:
         if self.cfg.reset.object_dynamics_scale != 1.0:
             self._randomise_dynamics(mask)

@@ -3,7 +3,7 @@
 Per control step and env, with the base action a0 [N,A] in [-1,1]:
 
 1. candidates  a_0 = a0,  a_k = clip(a0 + xi_k), xi_k ~ N(0, sigma_a^2 I), k = 1..K          [N,K+1,A]
-2. q_tar(a) through the task's action scaling;  u = q_tar - q                                  [N,K+1,D]
+2. q_tar(a) through the task's action scaling;  u = q_tar - q, or its local part (``displacement``) [N,K+1,D]
 3. J(q_tar) from the candidate-kinematics kernel; m(a), v_hat(a), valid from
    ``candidate_manipulability_change`` (contact positions p + J u, current contact set)
 4. score S(a) (mode below); a* = argmin over valid candidates;  b = sg(clip_{b_max}(a* - a0))
@@ -30,6 +30,7 @@ import torch
 
 MODES = ("energy", "zero", "shuffled", "greedy-m")
 DESCRIPTORS = ("manipulability", "human_action")
+DISPLACEMENTS = ("target", "local")
 
 
 @dataclass
@@ -47,6 +48,12 @@ class GuidanceConfig:
     eps_m: float = 1e-3  # as the env's m_t and the human labels (docs/architecture.md, "Numerical defaults")
     lambda_g: float = 1e-4  # as the env's m_t and the human labels
     stationary: float = 1e-4  # |m(a) - m_t| (or |h(a) - h(q)|) below this: candidate invalid
+    # the joint displacement u of Eq. 9: "target" = q_tar(a) - q, the whole distance to the absolute joint
+    # target (40-90 mm of fingertip travel on LEAP + cap); "local" = the same direction scaled so that the
+    # candidate's largest fingertip move (over the touching fingers) is ``local_travel``, the scale of the
+    # 4-frame human windows the prior learned from (docs/signal.md, "The candidate model")
+    displacement: str = "target"
+    local_travel: float = 0.002  # [m] fingertip travel of a local candidate (human windows: about 2 mm)
     seed: int = 0  # the guidance draws from its own generator, so the mode never shifts the policy's RNG
 
     def __post_init__(self) -> None:
@@ -54,7 +61,11 @@ class GuidanceConfig:
             raise ValueError(f"GuidanceConfig.mode: {self.mode!r} is not one of {MODES}")
         if self.descriptor not in DESCRIPTORS:
             raise ValueError(f"GuidanceConfig.descriptor: {self.descriptor!r} is not one of {DESCRIPTORS}")
-        for name in ("num_candidates", "sigma_a", "b_max"):
+        if self.displacement not in DISPLACEMENTS:
+            raise ValueError(
+                f"GuidanceConfig.displacement: {self.displacement!r} is not one of {DISPLACEMENTS}"
+            )
+        for name in ("num_candidates", "sigma_a", "b_max", "local_travel"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"GuidanceConfig.{name}: must be > 0, got {getattr(self, name)}")
 
@@ -185,8 +196,25 @@ class Guidance:
         )
         return torch.cat([a0[:, None], (a0[:, None] + self.cfg.sigma_a * xi).clamp(-1.0, 1.0)], 1)
 
+    def evaluation_point(self, ctx: GuidanceContext, q_tar: torch.Tensor) -> torch.Tensor:
+        """The joints at which Eq. 9 evaluates candidate targets q_tar [N,K,D] -> [N,K,D] rad: q_tar itself
+        (``displacement="target"``), or q + s u with u = q_tar - q and s = min(1, local_travel / max_i |J_i
+        u|), the largest fingertip move taken over the touching fingers (over all fingers where none
+        touches)."""
+        if self.cfg.displacement == "target":
+            return q_tar
+        u = q_tar - ctx.q[:, None]
+        tip = (ctx.J[:, None] @ u[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5] m
+        touching = ctx.active[:, None].expand_as(tip)
+        any_touch = touching.any(-1, keepdim=True)
+        travel = torch.where(touching | ~any_touch, tip, torch.zeros_like(tip)).amax(-1, keepdim=True)
+        scale = (self.cfg.local_travel / travel.clamp_min(1e-9)).clamp(max=1.0)
+        return ctx.q[:, None] + scale * u
+
     def _descriptor_change(self, ctx: GuidanceContext, q_tar: torch.Tensor):
-        """-> (m_a [N,K,Dd], v_hat [N,K,Dd], valid [N,K]) for candidate targets q_tar [N,K,D]."""
+        """-> (m_a [N,K,Dd], v_hat [N,K,Dd], valid [N,K]) for candidate targets q_tar [N,K,D] (evaluated at
+        ``evaluation_point``)."""
+        q_tar = self.evaluation_point(ctx, q_tar)
         u = q_tar - ctx.q[:, None]
         p_cand, J_cand = self.kinematics(q_tar)
         if self.cfg.descriptor == "human_action":

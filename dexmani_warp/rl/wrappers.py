@@ -146,6 +146,18 @@ class MethodEnv(VecEnv):
             camera = RobotCamera(env, self.camera.cfg, image_size=self.camera.S)
         return MethodEnv(env, self.cfg, prior=self.prior, camera=camera, retarget=self.retarget)
 
+    def replicate_worlds(self, src: torch.Tensor, dst: torch.Tensor) -> None:
+        """Worlds ``dst`` become exact copies of worlds ``src`` (the task env's ``replicate_worlds``) with the
+        method's own per-world state: the encoder's frame history, z and the observation groups."""
+        self.env.replicate_worlds(src, dst)
+        if self._hist is not None:
+            for ring in (self._hist.rgb, self._hist.tactile):
+                ring[dst] = ring[src]
+        if self._z is not None:
+            self._z[dst] = self._z[src]
+        for k in self._obs.keys():
+            self._obs[k][dst] = self._obs[k][src]
+
     # ---- actions ------------------------------------------------------------------------------------------
     def executed_action(self, u: torch.Tensor) -> torch.Tensor:
         """rsl_rl action -> env action in [-1,1]^A."""

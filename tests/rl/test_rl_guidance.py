@@ -94,3 +94,28 @@ def test_config_errors_name_the_field():
         GuidanceConfig(mode="random")
     with pytest.raises(ValueError, match="sigma_a"):
         GuidanceConfig(sigma_a=0.0)
+
+
+def test_local_displacement_moves_the_largest_touching_tip_by_local_travel(env):
+    """``displacement="local"`` evaluates Eq. 9 at q + s u: the same direction as q_tar - q, the largest
+    fingertip move over the touching fingers equal to ``local_travel`` (never beyond the target)."""
+    ctx = _ctx(env)
+    g = _guidance(env, sigma_a=0.3, displacement="local", local_travel=0.002)
+    cand = g.sample_candidates(torch.rand(env.num_envs, 16) * 1.6 - 0.8)
+    q_tar = env.action_to_target(cand)
+    q_eval = g.evaluation_point(ctx, q_tar)
+    u, u_loc = q_tar - ctx.q[:, None], q_eval - ctx.q[:, None]
+    cos = (u * u_loc).sum(-1) / (u.norm(dim=-1) * u_loc.norm(dim=-1))
+    torch.testing.assert_close(cos, torch.ones_like(cos))
+    tips = (ctx.J[:, None] @ u_loc[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5]
+    travel = torch.where(ctx.active[:, None], tips, 0.0).amax(-1)
+    torch.testing.assert_close(travel, torch.full_like(travel, 0.002))
+    assert torch.equal(_guidance(env).evaluation_point(ctx, q_tar), q_tar)  # "target": Eq. 9 as written
+    near = ctx.q[:, None] + 1e-4 * u  # a target closer than local_travel is taken as it is
+    torch.testing.assert_close(g.evaluation_point(ctx, near), near)
+    # the scores differ: the two models evaluate the prior at different points
+    s_t, v_t = _guidance(env, sigma_a=0.3).score(ctx, cand)[::2]
+    s_l, v_l = g.score(ctx, cand)[::2]
+    assert not torch.allclose(v_t, v_l)
+    with pytest.raises(ValueError, match="GuidanceConfig.displacement"):
+        GuidanceConfig(displacement="far")
