@@ -1,38 +1,47 @@
-"""Does the guidance point where the object turns? A probe of the prior's signal on the robot.
+"""Does the guidance point where the object turns? A probe of the prior's signal on exactly replicated states.
 
-    python bench/guidance_signal.py --checkpoint runs/cap_leap_ppo/checkpoint.pt --task cap --hand leap
-    python bench/guidance_signal.py --random --device cpu --states 4 --warmup 5       # tiny CPU check
+    python bench/guidance_signal.py --checkpoint runs/cap_ppo/checkpoint.pt --groups 120 --min-states 1000 \\
+        --json signal.json --states-out states.npz
+    python bench/guidance_signal.py --random --device cpu --groups 2 --rounds 1 --warmup 4   # tiny CPU check
 
-States: ``--states`` S worlds run a policy (a PPO checkpoint's mean action, or random actions N(0, s^2),
-s = --action-std) for ``--warmup`` control steps. Then each state is replicated into its K+1 = 9 candidate
-worlds (S x 9 worlds in all; each group of 9 worlds copies its first world's simulator, task and camera
-state), the guidance
-scores the candidates a_k = a0 + xi_k of the state (a0 = the policy's action), world k executes candidate k
-for ``--k-steps`` control steps, and the object's turn Δθ of each candidate is measured.
+The worlds form G groups of C = K + 1 = 9 worlds that hold the same object. All worlds run a policy (a PPO
+checkpoint's mean action, or random actions N(0, s^2)) for ``--warmup`` control steps. Then, each round:
 
-Per state with a bias (>= 2 sensed contacts and >= 3 valid candidates), reported as mean ± standard error,
-for each score S (lower = preferred): ``energy`` (the prior, as in training), the energy with one link of
-its context replaced (``energy_flipped_d``: -d; ``energy_other_z`` / ``energy_other_m``: another state's z
-or m_t), ``greedy_m`` (max d^T M^-1 d), ``random``, and ``energy_realized``: the energy of the change of m
-each candidate actually made (its realized joints after the k steps, the state's contact set held), which is
-known only afterwards and separates the candidate's predicted Δm from the energy as the link that breaks;
-``energy_reach``: the energy of the change predicted for the displacement u = q_tar - q scaled by ``reach``,
-the share of u the joints covered in the k steps (the median over candidates; the guidance's prediction
-takes the whole of u, as the paper's Eq. 9):
+1. every group picks a source world, one with >= 2 sensed contacts where the group has one (the states on
+   which the guidance speaks), and its other worlds become exact replicas of it
+   (``DexRotationEnv.replicate_worlds``: joints, targets, warm start, task state, wrist pose and hinge
+   dynamics drawn per episode);
+2. the guidance scores the state's K + 1 candidates a_k = a0 + xi_k (a0 = the policy's action, candidate
+   0) under each score below; world k of the group executes candidate k for ``--k-steps`` control steps
+   with the action noise off, and the object's turn Δθ is measured;
+3. group 0 is the probe's own check: all its worlds execute a0, and ``replica_spread`` (max - min of their
+   Δθ over the rounds, rad) must stay below 1e-4 rad, or the probe refuses to report figures;
+4. the policy runs ``--gap`` control steps before the next round.
 
-- ``<S>_spearman``: rank correlation of -S with Δθ over the valid candidates
-- ``<S>_gain_vs_mean`` / ``<S>_gain_vs_a0``: Δθ of the candidate S picks minus the mean Δθ of the valid
-  candidates / minus Δθ of a0 itself [rad]
-- ``spread``: std of Δθ over a state's candidates; ``best_gain_vs_mean``: what an oracle would gain [rad]
-- ``dm_cosine``: cosine between each candidate's predicted and realized change of m (mean over candidates);
-  ``dm_cosine_reach`` the same for the reach-scaled prediction; ``reach``: the share itself
-- ``tip_cosine_contact`` / ``tip_cosine_free``: cosine between a fingertip's predicted move J u and its
-  realized move, over the fingers in contact / the free fingers; ``tip_ratio_*``: realized over predicted
-  length (median), i.e. how far the object lets a finger go
-- ``active_share``: states with a bias at all; ``bias_at_clip_share``: of those, |b| at its b_max clip
+z: the encoder sees the source's current frame and tactile as its whole history (rendering every world at
+every step would cost the probe seven times the simulation on the CPU); ``energy_other_z`` measures how much
+the choice depends on z at all.
 
-The prior (``--prior``) and the tactile sensor model (``--tactile-model``) are options, so the same states
-can be probed with an older prior or sensor. Writes ``--json`` with device, versions and settings.
+Scores (lower = preferred), each over the valid candidates of a state with a bias:
+
+- ``energy_target`` / ``energy_local``: the prior's energy of Eq. 9 with u = q_tar(a) - q (the whole distance
+  to the absolute joint target) / with the local displacement (``GuidanceConfig.displacement``: the same
+  direction scaled to ``local_travel`` of fingertip travel, the human windows' scale);
+- ``energy_local_flipped_d`` / ``energy_local_other_z`` / ``energy_local_other_m``: the local energy with one
+  link of its context replaced (-d, another state's z, another state's m_t);
+- ``greedy_m_target`` / ``greedy_m_local``: max d^T M^-1 d; ``random``;
+- ``kinematic``: minus the candidate's predicted turn of the touching contacts about d (least-squares angular
+  rate of the points p + J u about their centroid), the cue a manipulability change can at best encode;
+- ``realized_contacts``: minus the turn of the touching contacts the candidate actually made (known only
+  afterwards).
+
+Per score: ``<S>_spearman`` (rank correlation of -S with Δθ), ``<S>_gain_vs_mean`` (Δθ of its pick minus the
+candidates' mean, rad), ``<S>_gain_vs_random`` (minus the random pick's); ``spread`` (std of Δθ over a
+state's candidates) and ``best_gain_vs_mean`` (an oracle's gain). Mean ± standard error over states.
+``active_share``: the share of the policy's states (all worlds, before any selection) on which the guidance
+speaks; ``contacts_mean``: sensed contacts per such state; ``dm_norm_target`` / ``dm_norm_local``: the median
+predicted |Δm| of a candidate. ``--states-out`` writes every used state's arrays (npz) for
+``bench/signal_ceiling.py``. Writes ``--json`` with device, versions and settings.
 """
 
 from __future__ import annotations
@@ -48,34 +57,12 @@ from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
 from dexmani_warp.prior.frozen import file_sha256
 
-SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
-SCORES += ("energy_realized", "energy_reach")  # realized: known only after the candidates ran
-FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_a0"))
-TIP_FIGURES = ("tip_cosine_contact", "tip_cosine_free", "tip_ratio_contact", "tip_ratio_free")
-FIGURES += ("spread", "best_gain_vs_mean", "dm_cosine", "dm_cosine_reach", *TIP_FIGURES)
-
-
-def _copy_rows(obj, src: torch.Tensor, dst: torch.Tensor, n: int) -> None:
-    """Copy rows src -> dst of every [n, ...] tensor attribute of ``obj`` (simulator views included)."""
-    for name, v in vars(obj).items():
-        if isinstance(v, torch.Tensor) and v.dim() >= 1 and v.shape[0] == n and name != "task_axis":
-            v[dst] = v[src]
-
-
-def replicate_states(env, wenv, src: torch.Tensor, dst: torch.Tensor) -> None:
-    """Worlds ``dst`` take the full state of worlds ``src`` (joints, targets, task and sensing buffers,
-    warm start, frame history and z) and the kinematics are recomputed."""
-    import newton
-
-    n = env.num_envs
-    _copy_rows(env, src, dst, n)
-    env.forces.normal[dst] = env.forces.normal[src]
-    newton.eval_fk(env.model, env.state.joint_q, env.state.joint_qd, env.state)
-    env.kin.update(env.state)
-    for name in ("_rgb_hist", "_tac_hist", "_z"):
-        v = getattr(wenv, name, None)
-        if v is not None:
-            v[dst] = v[src]
+SCORES = ("energy_target", "energy_local", "energy_local_flipped_d", "energy_local_other_z")
+SCORES += ("energy_local_other_m", "greedy_m_target", "greedy_m_local", "random", "kinematic")
+SCORES += ("realized_contacts",)
+FIGURES = tuple(f"{k}_{f}" for k in SCORES for f in ("spearman", "gain_vs_mean", "gain_vs_random"))
+FIGURES += ("spread", "best_gain_vs_mean")
+MAX_REPLICA_SPREAD = 1e-4  # [rad] the probe's own check: replicas given one action turn the object alike
 
 
 def _spearman(x: np.ndarray, y: np.ndarray) -> float:
@@ -109,8 +96,9 @@ def load_policy(cfg, ckpt: dict, env, device: str):
 
 
 def resolve_source(args) -> tuple:
-    """The probe's task, hand and env settings: a checkpoint's own (its protocol, env and sim overrides),
-    or ``--task`` / ``--hand`` / ``--protocol`` (cap, leap, default) for random actions. -> (cfg, ckpt)."""
+    """The probe's task, hand and env settings: a checkpoint's own (its recorded protocol, env and sim
+    overrides), or ``--task`` / ``--hand`` / ``--protocol`` (cap, leap, default) for random actions.
+    -> (cfg, ckpt)."""
     if not args.checkpoint:
         args.task, args.hand = args.task or "cap", args.hand or "leap"
         args.protocol = args.protocol or "default"
@@ -124,141 +112,166 @@ def resolve_source(args) -> tuple:
     return cfg, ckpt
 
 
+def object_groups(world_object: np.ndarray, size: int, groups: int) -> np.ndarray:
+    """[G, size] world indices: up to ``groups`` groups of ``size`` worlds holding one object each, taken
+    round-robin over the objects (so every object is probed). ValueError when there are fewer."""
+    per_obj = [np.flatnonzero(world_object == o) for o in np.unique(world_object)]
+    chunks = [[w[i * size : (i + 1) * size] for i in range(len(w) // size)] for w in per_obj]
+    out = []
+    for i in range(max(len(c) for c in chunks)):
+        out += [c[i] for c in chunks if i < len(c)]
+    if len(out) < groups:
+        raise ValueError(f"--groups {groups}: the worlds hold only {len(out)} groups of {size} of one object")
+    return np.stack(out[:groups])
+
+
+def contact_turn(p: torch.Tensor, dp: torch.Tensor, active: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
+    """Least-squares turn rate about d of the touching points p [..., 5, 3] moved by dp [..., 5, 3], about
+    their centroid: sum_i (d x r_i) . dp_i / sum_i |d x r_i|^2 over the fingers in ``active`` [..., 5]
+    (rad per unit of dp; 0 with fewer than two)."""
+    w = active.to(p.dtype)[..., None]
+    c = (p * w).sum(-2, keepdim=True) / w.sum(-2, keepdim=True).clamp_min(1.0)
+    t = torch.cross(d[..., None, :].expand_as(p), p - c, dim=-1) * w
+    return (t * dp).sum((-1, -2)) / (t * t).sum((-1, -2)).clamp_min(1e-12)
+
+
 @torch.inference_mode()
-def probe(args) -> dict:
+def probe(args) -> tuple[dict, dict]:
+    """-> (figures, per-state arrays) of the probe (module docstring)."""
+    from dataclasses import replace
+
     from dexmani_warp.tasks import make_env
-    from dexmani_warp.tasks.cfg import ObsCfg
+    from dexmani_warp.tasks.cfg import ObsCfg, task_overrides
 
     from dexmani_warp.prior.frozen import load_frozen_prior
-    from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, unpack_context
+    from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, GuidanceContext
     from dexmani_warp.rl.methods import MethodConfig, build_method
 
     device = args.device
-    gcfg = GuidanceConfig(seed=args.seed)
-    C = gcfg.num_candidates + 1
-    S, N = args.states, args.states * C
-    from dexmani_warp.tasks.cfg import task_overrides
-
+    base = GuidanceConfig(seed=args.seed)
+    C, G = base.num_candidates + 1, args.groups + 1  # + the check group
     cfg, ckpt = resolve_source(args)
     kw = cfg.env_overrides() if cfg is not None else task_overrides([], args.protocol)
     kw["obs"] = ObsCfg(**{**vars(kw.get("obs", ObsCfg())), "tactile_model": args.tactile_model})
+    from dexmani_warp.objects.loader import load_manifest
+
+    entries = load_manifest(args.task, "seen", kw.get("objects_root") or None)
+    n_obj = len([e for e in entries if not kw.get("objects") or e.name in kw["objects"]])
+    N = -(-G // n_obj) * C * n_obj  # whole groups of C worlds per object
     env = make_env(args.task, args.hand, N, device, seed=args.seed, **kw)
     prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
-    wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=gcfg))
-    guid: Guidance = runner_cfg["actor"]["guidance"]
-    greedy = Guidance(GuidanceConfig(mode="greedy-m", seed=args.seed), None, guid.kinematics,
-                      guid.action_to_target)  # fmt: skip
-    A = env.num_actions
+    wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=base))
+    kin, to_target = runner_cfg["actor"]["guidance"].kinematics, env.action_to_target
+
+    def guidance(mode: str, displacement: str) -> Guidance:
+        gcfg = replace(base, mode=mode, displacement=displacement, local_travel=args.local_travel)
+        return Guidance(gcfg, prior if mode == "energy" else None, kin, to_target)
+
+    g_target, g_local = guidance("energy", "target"), guidance("energy", "local")
+    m_target, m_local = guidance("greedy-m", "target"), guidance("greedy-m", "local")
+    groups = torch.as_tensor(object_groups(env.world_object.cpu().numpy(), C, G), device=device)
+    check, probed = groups[0], groups[1:]
+    A, S = env.num_actions, args.groups
     policy = load_policy(cfg, ckpt, env, device) if cfg is not None else None
     gen = torch.Generator(device=device).manual_seed(args.seed)
+    noise = env.cfg.action_noise
 
-    def act(obs) -> torch.Tensor:
+    def act() -> torch.Tensor:
         if policy is None:
             return (args.action_std * torch.randn(N, A, device=device, generator=gen)).clamp(-1, 1)
-        return policy(obs).clamp(-1, 1)
+        return policy(env.get_observations()).clamp(-1, 1)
 
-    def step(a: torch.Tensor):
-        u = torch.cat([a, torch.zeros(N, 2 * A, device=device)], -1)  # residual [a0, Δa = 0, b]
-        return wenv.step(u)
-
-    obs = wenv.get_observations()
     for _ in range(args.warmup):
-        obs, _, _, _ = step(act(obs))
-    a0 = act(obs)
-    src_of = torch.arange(N, device=device) // C * C  # each world's group source
-    replicate_states(env, wenv, src_of, torch.arange(N, device=device))
-    src = torch.arange(S, device=device) * C
-    D = wenv.num_dofs
-    ctx = unpack_context(obs["guidance"][src], D, obs["manip"][src], obs["z"][src])
-    out = guid(ctx, a0[src])
-    cand = out.candidates  # [S, C, A], index 0 = a0
-    scores = {"energy": out.score}  # lower = preferred, +inf where invalid
-    q_tar = guid.action_to_target(cand)
-    _, v_hat, _ = guid._descriptor_change(ctx, q_tar)
-    roll = torch.roll(torch.arange(S, device=device), 1)  # another state's context (S > 1)
-
-    def energy_with(z=None, m=None, d=None):
-        z, m, d = (ctx.z if z is None else z), (ctx.m if m is None else m), (ctx.d if d is None else d)
-        e = prior.energy(v_hat, z, m, d)
-        return torch.where(out.valid, e.float(), torch.inf)
-
-    # one link of the context at a time: the energy's choice should change when its context is wrong
-    scores["energy_flipped_d"] = energy_with(d=-ctx.d)
-    scores["energy_other_z"] = energy_with(z=ctx.z[roll])
-    scores["energy_other_m"] = energy_with(m=ctx.m[roll])
-    scores["greedy_m"] = torch.where(out.valid, greedy.score(ctx, cand)[0], torch.inf)
-    scores["random"] = torch.where(out.valid, torch.rand(S, C, device=device, generator=gen), torch.inf)
-    theta0 = env.theta.clone()
-    alive = torch.ones(N, dtype=torch.bool, device=device)
-    for _ in range(args.k_steps):
-        obs, _, dones, _ = step(cand.reshape(N, A))
-        alive &= ~dones.bool()
-    # the change each candidate made: its realized joints, under the state's contact set (as the guidance's)
-    after = unpack_context(obs["guidance"], D, obs["manip"], None)
-    q_real = after.q.reshape(S, C, D)
-    _, v_real, real_ok = guid._descriptor_change(ctx, q_real)
-    e_real = prior.energy(v_real, ctx.z, ctx.m, ctx.d).float()
-    scores["energy_realized"] = torch.where(out.valid & real_ok, e_real, torch.inf)  # no change made: last
-    # the commanded displacement u = q_tar - q scaled to the share of it the joints covered in the k steps
-    # (one scalar per probe: the median projection over the valid candidates of the states with a bias)
-    du_cmd, du_real = q_tar - ctx.q[:, None], q_real - ctx.q[:, None]
-    share = (du_real * du_cmd).sum(-1) / (du_cmd * du_cmd).sum(-1).clamp_min(1e-12)
-    with_bias = out.valid & out.has_guidance[:, None]
-    reach = float(share[with_bias].median().clamp(1e-3, 1.0)) if bool(with_bias.any()) else 1.0
-    _, v_reach, reach_ok = guid._descriptor_change(ctx, ctx.q[:, None] + reach * du_cmd)
-    e_reach = prior.energy(v_reach, ctx.z, ctx.m, ctx.d).float()
-    scores["energy_reach"] = torch.where(out.valid & reach_ok, e_reach, torch.inf)
-    cos = (v_hat * v_real).sum(-1).cpu().numpy()
-    cos_reach = (v_reach * v_real).sum(-1).cpu().numpy()
-    # where the prediction goes wrong: each fingertip's predicted move J u against its realized move, for the
-    # fingers in contact and the free ones (a finger the object stops moves less, or elsewhere)
-    dp_pred = (ctx.J[:, None] @ du_cmd[:, :, None, :, None])[..., 0]  # [S,C,5,3] m
-    dp_real = after.p.reshape(S, C, 5, 3) - ctx.p[:, None]
-    n_pred, n_real = dp_pred.norm(dim=-1), dp_real.norm(dim=-1)  # [S,C,5]
-    tip_cos = ((dp_pred * dp_real).sum(-1) / (n_pred * n_real).clamp_min(1e-12)).cpu().numpy()
-    tip_ratio = (n_real / n_pred.clamp_min(1e-12)).cpu().numpy()
-    moved = (n_pred > 1e-6).cpu().numpy()  # a finger slot the hand has, commanded to move
-    touching = ctx.active.cpu().numpy()
-    dtheta = (env.theta - theta0).reshape(S, C).cpu().numpy()
-    alive = alive.reshape(S, C).all(-1).cpu().numpy()
-    valid = out.valid.cpu().numpy()
-    sc = {k: v.cpu().numpy() for k, v in scores.items()}
-    has = out.has_guidance.cpu().numpy()
-    same_obj = (env.world_object.reshape(S, C) == env.world_object.reshape(S, C)[:, :1]).all(-1).cpu().numpy()
-    rows = {f"{k}_{f}": [] for k in sc for f in ("spearman", "gain_vs_mean", "gain_vs_a0")}
-    rows["spread"], rows["best_gain_vs_mean"], rows["dm_cosine"], rows["dm_cosine_reach"] = [], [], [], []
-    for k in TIP_FIGURES:
-        rows[k] = []
-    used = 0
-    for s in range(S):
-        idx = np.flatnonzero(valid[s])
-        if not (has[s] and alive[s] and same_obj[s] and idx.size >= 3):
-            continue
-        used += 1
-        dt = dtheta[s]
-        for k, v in sc.items():
-            pick = idx[np.argmin(v[s, idx])]
-            rows[f"{k}_spearman"].append(_spearman(-v[s, idx], dt[idx]))
-            rows[f"{k}_gain_vs_mean"].append(dt[pick] - dt[idx].mean())
-            rows[f"{k}_gain_vs_a0"].append(dt[pick] - dt[0])
-        rows["spread"].append(dt[idx].std())
-        rows["best_gain_vs_mean"].append(dt[idx].max() - dt[idx].mean())  # an oracle's gain
-        rows["dm_cosine"].append(float(cos[s, idx].mean()))
-        rows["dm_cosine_reach"].append(float(cos_reach[s, idx].mean()))
-        for side, fingers in (("contact", touching[s]), ("free", ~touching[s])):
-            tips = moved[s][idx] & fingers[None]  # [valid candidates, 5]
-            if tips.any():
-                rows[f"tip_cosine_{side}"].append(float(tip_cos[s][idx][tips].mean()))
-                rows[f"tip_ratio_{side}"].append(float(np.median(tip_ratio[s][idx][tips])))
-    b = out.b.abs().amax(-1).cpu().numpy()
+        env.step(act())
+    rows = {f: [] for f in FIGURES}
+    keep: dict[str, list] = {}
+    spread, rounds, active_all, contacts_all = 0.0, 0, [], []
+    for r in range(args.rounds):
+        enough = env.tactile.sum(-1) >= base.min_contacts  # [N]
+        active_all.append(enough.float().mean().item())
+        contacts_all.append(env.tactile.float().sum(-1).mean().item())
+        first = torch.where(enough[groups].any(-1), enough[groups].float().argmax(-1), 0)
+        src = groups.gather(1, first[:, None])  # [G, 1]
+        wenv._update_history(torch.ones(N, dtype=torch.bool, device=device))  # z of the current frame
+        env.replicate_worlds(src.expand(-1, C).reshape(-1), groups.reshape(-1))
+        wenv._z[groups.reshape(-1)] = wenv._z[src.expand(-1, C).reshape(-1)]
+        a_all = act()
+        s = src[1:, 0]
+        ctx = GuidanceContext(env.joint_q[s], env.fingertip_pos[s], env.fingertip_jac[s], env.tactile[s],
+                              env.m_t[s], env.task_axis[s], wenv._z[s])  # fmt: skip
+        a0 = a_all[s]
+        cand = g_target.sample_candidates(a0)  # [S, C, A], index 0 = a0
+        roll = torch.roll(torch.arange(S, device=device), 1)
+        sc = {}
+        sc["energy_target"], valid_t, v_t = g_target.score(ctx, cand)
+        sc["energy_local"], valid, v_l = g_local.score(ctx, cand)
+        for name, c2 in (("flipped_d", replace(ctx, d=-ctx.d)), ("other_z", replace(ctx, z=ctx.z[roll])),
+                         ("other_m", replace(ctx, m=ctx.m[roll]))):  # fmt: skip
+            sc[f"energy_local_{name}"] = torch.where(valid, g_local.score(c2, cand)[0], torch.inf)
+        sc["greedy_m_target"] = torch.where(valid_t, m_target.score(ctx, cand)[0], torch.inf)
+        sc["greedy_m_local"] = torch.where(valid, m_local.score(ctx, cand)[0], torch.inf)
+        sc["random"] = torch.where(valid, torch.rand(S, C, device=device, generator=gen), torch.inf)
+        u = to_target(cand) - ctx.q[:, None]
+        Ju = (ctx.J[:, None] @ u[:, :, None, :, None])[..., 0]  # [S, C, 5, 3] m
+        touch, axis = ctx.active[:, None].expand(-1, C, -1), ctx.d[:, None].expand(-1, C, -1)
+        sc["kinematic"] = -contact_turn(ctx.p[:, None].expand_as(Ju), Ju, touch, axis)
+        actions = a_all.clone()
+        actions[probed.reshape(-1)] = cand.reshape(-1, A)
+        actions[check] = a_all[src[0, 0]]
+        theta0, p0 = env.theta.clone(), env.fingertip_pos.clone()
+        alive = torch.ones(N, dtype=torch.bool, device=device)
+        env.cfg.action_noise = 0.0
+        for _ in range(args.k_steps):
+            _, _, dones, _ = env.step(actions)
+            alive &= ~dones.bool()
+        env.cfg.action_noise = noise
+        dtheta = env.theta - theta0
+        if bool(alive[check].all()):
+            spread = max(spread, float(dtheta[check].max() - dtheta[check].min()))
+        dp_real = (env.fingertip_pos - p0)[probed]  # [S, C, 5, 3]
+        sc["realized_contacts"] = -contact_turn(ctx.p[:, None].expand_as(dp_real), dp_real, touch, axis)
+        dt = dtheta[probed].cpu().numpy()
+        ok = (valid.any(-1) & alive[probed].all(-1)).cpu().numpy()
+        ok &= ctx.active.sum(-1).cpu().numpy() >= base.min_contacts
+        V = valid.cpu().numpy()
+        scn = {k: v.cpu().numpy() for k, v in sc.items()}
+        for i in np.flatnonzero(ok):
+            idx = np.flatnonzero(V[i])
+            if idx.size < 3:
+                ok[i] = False
+                continue
+            rand_pick = idx[np.argmin(scn["random"][i, idx])]
+            for k, v in scn.items():
+                pick = idx[np.argmin(v[i, idx])]
+                rows[f"{k}_spearman"].append(_spearman(-v[i, idx], dt[i, idx]))
+                rows[f"{k}_gain_vs_mean"].append(dt[i, pick] - dt[i, idx].mean())
+                rows[f"{k}_gain_vs_random"].append(dt[i, pick] - dt[i, rand_pick])
+            rows["spread"].append(dt[i, idx].std())
+            rows["best_gain_vs_mean"].append(dt[i, idx].max() - dt[i, idx].mean())
+        kept = torch.as_tensor(ok, device=device)
+        if bool(kept.any()):
+            arrays = {
+                "object": env.world_object[s], "group": torch.arange(1, G, device=device), "round":
+                torch.full((S,), r, device=device), "dtheta": dtheta[probed], "valid": valid, "valid_target":
+                valid_t, "xi": cand - a0[:, None], "a0": a0, "q": ctx.q, "m": ctx.m, "d": ctx.d, "active":
+                ctx.active, "p": ctx.p, "Ju": Ju, "v_target": v_t, "v_local": v_l, "dp_real": dp_real,
+                **{f"score_{k}": v for k, v in sc.items()},
+            }  # fmt: skip
+            for k, v in arrays.items():
+                keep.setdefault(k, []).append(v[kept].cpu().numpy())
+        rounds = r + 1
+        if len(rows["spread"]) >= args.min_states:
+            break
+        for _ in range(args.gap):
+            env.step(act())
+    states = {k: np.concatenate(v) for k, v in keep.items()}
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(
-        states=S, states_used=used, reach=reach, active_share=float(has.mean()), bias_at_clip_share=float(
-            (b[has] >= gcfg.b_max - 1e-6).mean()) if has.any() else float("nan"),
-        contacts_mean=float(ctx.active.float().sum(-1).mean()),
-        phantom_rate=env.pop_episode_stats()["phantom_rate"],
+        groups=S, rounds=rounds, states_used=len(rows["spread"]), replica_spread=spread,
+        active_share=float(np.mean(active_all)), contacts_mean=float(np.mean(contacts_all)),
+        worlds=N, phantom_rate=env.pop_episode_stats()["phantom_rate"],
     )  # fmt: skip
-    return result
+    return result, states
 
 
 def _shown(path: str) -> str:
@@ -280,12 +293,18 @@ def main(argv=None) -> int:
     ap.add_argument("--tactile-model", default="proportional", choices=("proportional", "literal"))
     ap.add_argument("--protocol", default=None,
                     help="task protocol (tasks.cfg; default: the checkpoint's, else default)")  # fmt: skip
-    ap.add_argument("--states", type=int, default=512, help="states probed (x 9 worlds)")
-    ap.add_argument("--warmup", type=int, default=60, help="control steps before the probe")
-    ap.add_argument("--k-steps", type=int, default=2, help="control steps each candidate is held")
+    ap.add_argument("--groups", type=int, default=120, help="states per round (groups of 9 replicas)")
+    ap.add_argument("--rounds", type=int, default=12, help="rounds at most")
+    ap.add_argument("--min-states", type=int, default=1000, help="stop once this many states were used")
+    ap.add_argument("--warmup", type=int, default=40, help="control steps before the first round")
+    ap.add_argument("--gap", type=int, default=10, help="policy control steps between rounds")
+    ap.add_argument("--k-steps", type=int, default=1, help="control steps each candidate is held")
+    ap.add_argument("--local-travel", type=float, default=0.002,
+                    help="fingertip travel of the local candidate model [m] (0.002)")  # fmt: skip
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-    ap.add_argument("--json", default=None, help="write the result here")
+    ap.add_argument("--json", default=None, help="write the figures here")
+    ap.add_argument("--states-out", default=None, help="write the used states' arrays here (.npz)")
     args = ap.parse_args(argv)
     from dexmani_warp.prior.frozen import default_prior_path
 
@@ -293,26 +312,42 @@ def main(argv=None) -> int:
     for path, what in ((args.prior, "--prior"), (args.checkpoint, "--checkpoint")):
         if path and not os.path.isfile(path):
             raise SystemExit(f"{what} {path}: no such file")
+    if args.groups < 1 or args.rounds < 1:
+        raise SystemExit(f"--groups {args.groups} / --rounds {args.rounds}: must be >= 1")
     t0 = time.time()
-    res = probe(args)
+    res, states = probe(args)
+    if not res["replica_spread"] <= MAX_REPLICA_SPREAD:
+        raise SystemExit(
+            f"replica check failed: replicas given one action turned the object by up to "
+            f"{res['replica_spread']:.2e} rad apart (> {MAX_REPLICA_SPREAD:g}); no figures reported"
+        )
     import newton
     import warp as wp
 
     dev = torch.cuda.get_device_name() if str(args.device).startswith("cuda") else "cpu"
+    settings = {**vars(args), "prior": _shown(args.prior)}
+    if args.checkpoint:
+        settings["checkpoint"] = _shown(args.checkpoint)
     meta = {"device": dev, "torch": torch.__version__, "warp": wp.__version__, "newton": newton.__version__,
-            "settings": {**vars(args), "prior": _shown(args.prior)}, "seconds": round(time.time() - t0, 1),
+            "settings": settings, "seconds": round(time.time() - t0, 1),
             "prior_sha256": file_sha256(args.prior)}  # fmt: skip
     res = {**meta, **res}
     for k in FIGURES:
         r = res[k]
-        print(f"{k:30s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
-    print(f"reach {res['reach']:.3f} of the commanded joint displacement in {args.k_steps} control steps")
-    print(f"states used {res['states_used']}/{res['states']}, active share {res['active_share']:.3f}, "
-          f"bias at clip {res['bias_at_clip_share']:.3f}, contacts {res['contacts_mean']:.2f}, "
-          f"phantom rate {res['phantom_rate']:.4f}; device {dev}")  # fmt: skip
-    if args.json:
-        from dexmani_warp.atomic import atomic_write_json
+        print(f"{k:36s} {r['mean']:+.4f} ± {r['sem']:.4f}  (n={r['n']})")
+    print(f"states used {res['states_used']} in {res['rounds']} rounds of {res['groups']} groups; guidance "
+          f"speaks on {res['active_share']:.3f} of the policy's states, {res['contacts_mean']:.2f} contacts "
+          f"per state; replica spread {res['replica_spread']:.1e} rad; device {dev}")  # fmt: skip
+    from dexmani_warp.atomic import atomic_write_bytes, atomic_write_json
 
+    if args.states_out and states:
+        import io
+
+        buf = io.BytesIO()
+        np.savez_compressed(buf, **{k: v.astype(np.float32) if v.dtype == np.float64 else v
+                                    for k, v in states.items()})  # fmt: skip
+        atomic_write_bytes(args.states_out, buf.getvalue())
+    if args.json:
         atomic_write_json(args.json, res, indent=1)
     return 0
 

@@ -450,24 +450,9 @@ def pm(d: dict, field: str, scale: float, digits: int) -> str:
 
 
 def links(d: dict) -> str:
-    """Spearman of the energy with -d, another state's z and another state's m_t ("—" where not recorded)."""
-    keys = ("energy_flipped_d_spearman", "energy_other_z_spearman", "energy_other_m_spearman")
+    """Spearman of the local energy with -d, another state's z and another state's m_t."""
+    keys = tuple(f"energy_local_{k}_spearman" for k in ("flipped_d", "other_z", "other_m"))
     return " / ".join(num(d[k], 3) if d.get(k) is not None else "—" for k in keys)
-
-
-def reach_col(d: dict) -> str:
-    """Spearman of the energy of the reach-scaled predicted change, and the reach ("—" if not recorded)."""
-    if d.get("energy_reach_spearman") is None:
-        return "—"
-    return f"{pm(d, 'energy_reach_spearman', 1.0, 3)} ({num(d['reach'], 2)})"
-
-
-def tips_col(d: dict) -> str:
-    """Fingertip moves, realized against predicted: cosine / length ratio, in contact · free ("—" if none)."""
-    if d.get("tip_cosine_contact") is None:
-        return "—"
-    side = ("contact", "free")
-    return " · ".join(f"{num(d[f'tip_cosine_{k}'], 2)} / {num(d[f'tip_ratio_{k}'], 2)}" for k in side)
 
 
 def prior_name(d: dict) -> str:
@@ -658,35 +643,33 @@ def report(found, defaults, base: Path) -> str:
         base,
         "guidance_signal",
         "The guidance's signal on the robot (`bench/guidance_signal.py`)",
-        "Per state with a bias, each of the 9 candidates is held for 2 control steps and the object's turn "
-        "Δθ measured: Spearman(−E, Δθ) of the energy over the candidates, the same with one link of the "
-        "energy's context replaced (−d, another state's z, another state's m_t: a link the energy reads "
-        "drops the correlation), the same for the energy of the change each candidate actually made and the "
-        "cosine between predicted and realized change of m, the same for the change predicted for the share "
-        "of the commanded joint displacement the joints covered (reach in brackets), the cosine and length "
-        "ratio of each fingertip's realized move against its predicted one J u (fingers in contact · free "
-        "fingers), and the turn of the candidate each score picks minus the candidates' mean [mrad] "
-        "(energy, energy with −d, greedy-M, random; the oracle is the best candidate). Mean ± standard error "
-        "over states.",
+        "Per state with a bias (exact replicas, docs/signal.md), each of the 9 candidates is held for one "
+        "control step and the object's turn Δθ measured: Spearman(−S, Δθ) over the candidates for the "
+        "energy with Eq. 9's displacement q_tar − q and with the local one, the local energy with one link "
+        "of its context replaced (−d, another state's z, another state's m_t), greedy-M (local), the "
+        "kinematic rule (predicted turn of the touching contacts) and the realized turn of the contacts; "
+        "the turn of the candidate each picks minus the candidates' mean [mrad] (the oracle is the best "
+        "candidate). Mean ± standard error over states; 'speaks' is the share of the policy's states with "
+        "≥ 2 sensed contacts.",
         [
             ("task", lambda rs: rs[0].data["task"]),
             ("states from", lambda rs: rs[0].data["states_from"]),
             ("protocol", lambda rs: rs[0].data.get("protocol", "default")),
             ("prior (sha256)", lambda rs: prior_name(rs[0].data)),
-            ("sensor", lambda rs: rs[0].data["tactile_model"]),
-            ("used / states", lambda rs: f"{rs[0].data['states_used']} / {rs[0].data['states']}"),
-            ("Spearman(−E, Δθ)", lambda rs: pm(rs[0].data, "energy_spearman", 1.0, 3)),
-            ("with −d / other z / other m", lambda rs: links(rs[0].data)),
-            ("Spearman, realized Δm", lambda rs: pm(rs[0].data, "energy_realized_spearman", 1.0, 3)),
-            ("Δm cosine", lambda rs: pm(rs[0].data, "dm_cosine", 1.0, 2)),
-            ("Spearman, reach-scaled Δm", lambda rs: reach_col(rs[0].data)),
-            ("tip move cosine / ratio, contact · free", lambda rs: tips_col(rs[0].data)),
-            ("energy gain", lambda rs: pm(rs[0].data, "energy_gain_vs_mean", 1e3, 2)),
-            ("−d gain", lambda rs: pm(rs[0].data, "energy_flipped_d_gain_vs_mean", 1e3, 2)),
-            ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_gain_vs_mean", 1e3, 2)),
+            ("used", lambda rs: str(rs[0].data["states_used"])),
+            ("speaks", f("active_share")),
+            ("Spearman, Eq. 9", lambda rs: pm(rs[0].data, "energy_target_spearman", 1.0, 3)),
+            ("Spearman, local", lambda rs: pm(rs[0].data, "energy_local_spearman", 1.0, 3)),
+            ("local with −d / other z / other m", lambda rs: links(rs[0].data)),
+            ("greedy-M, local", lambda rs: pm(rs[0].data, "greedy_m_local_spearman", 1.0, 3)),
+            ("kinematic", lambda rs: pm(rs[0].data, "kinematic_spearman", 1.0, 3)),
+            ("realized contacts", lambda rs: pm(rs[0].data, "realized_contacts_spearman", 1.0, 3)),
+            ("gain, Eq. 9", lambda rs: pm(rs[0].data, "energy_target_gain_vs_mean", 1e3, 2)),
+            ("gain, local", lambda rs: pm(rs[0].data, "energy_local_gain_vs_mean", 1e3, 2)),
+            ("greedy-M gain", lambda rs: pm(rs[0].data, "greedy_m_local_gain_vs_mean", 1e3, 2)),
             ("random gain", lambda rs: pm(rs[0].data, "random_gain_vs_mean", 1e3, 2)),
             ("oracle gain", lambda rs: pm(rs[0].data, "best_gain_vs_mean", 1e3, 2)),
-            ("b at clip", f("bias_at_clip_share")),
+            ("replica spread [rad]", lambda rs: f"{rs[0].data['replica_spread']:.0e}"),
         ],
         lambda r: (
             r.data["task"],

@@ -333,12 +333,13 @@ def parse_peaks(step: Step, text: str, folder: Path, args) -> list[dict]:
     return rows
 
 
-# every score bench/guidance_signal.py computes (its SCORES): the energy, the energy with one link of its
-# context replaced (-d, another state's z, another state's m_t), greedy-M, a random pick, and the energy of
-# the change each candidate actually made, and the energy of the change predicted for the share of the
-# commanded joint displacement the joints covered
-SIGNAL_SCORES = ("energy", "energy_flipped_d", "energy_other_z", "energy_other_m", "greedy_m", "random")
-SIGNAL_SCORES += ("energy_realized", "energy_reach")
+# every score bench/guidance_signal.py computes (its SCORES): the energy with the literal and the local
+# displacement of Eq. 9, the local energy with one link of its context replaced (-d, another state's z,
+# another state's m_t), greedy-M with either displacement, a random pick, the kinematic rule and the
+# realized turn of the contacts
+SIGNAL_SCORES = ("energy_target", "energy_local", "energy_local_flipped_d", "energy_local_other_z")
+SIGNAL_SCORES += ("energy_local_other_m", "greedy_m_target", "greedy_m_local", "random", "kinematic")
+SIGNAL_SCORES += ("realized_contacts",)
 
 
 def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
@@ -353,25 +354,22 @@ def parse_signal(step: Step, text: str, folder: Path, args) -> list[dict]:
         "prior": s["prior"],
         "prior_sha256": j.get("prior_sha256"),
         "tactile_model": s["tactile_model"],
-        "states": j["states"],
+        "local_travel": s["local_travel"],
+        "groups": j["groups"],
+        "rounds": j["rounds"],
         "states_used": j["states_used"],
         "active_share": j["active_share"],
-        "bias_at_clip_share": j["bias_at_clip_share"],
+        "contacts_mean": j["contacts_mean"],
+        "replica_spread": j["replica_spread"],
         "phantom_rate": j["phantom_rate"],
         "spread": j["spread"]["mean"],
         "best_gain_vs_mean": j["best_gain_vs_mean"]["mean"],
+        "best_gain_vs_mean_sem": j["best_gain_vs_mean"]["sem"],
     }
     for k in SIGNAL_SCORES:
-        for f in ("spearman", "gain_vs_mean", "gain_vs_a0"):
-            if f"{k}_{f}" in j:  # a probe of an earlier version has fewer scores
-                row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
-                row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
-    tips = ("tip_cosine_contact", "tip_cosine_free", "tip_ratio_contact", "tip_ratio_free")
-    for k in ("dm_cosine", "dm_cosine_reach", *tips):
-        if k in j:
-            row[k], row[f"{k}_sem"] = j[k]["mean"], j[k]["sem"]
-    if "reach" in j:
-        row["reach"] = j["reach"]
+        for f in ("spearman", "gain_vs_mean", "gain_vs_random"):
+            row[f"{k}_{f}"] = j[f"{k}_{f}"]["mean"]
+            row[f"{k}_{f}_sem"] = j[f"{k}_{f}"]["sem"]
     return [row]
 
 
@@ -634,7 +632,7 @@ def steps_of(preset: str, a) -> list[Step]:
             ),
         ]
     if preset == "signal":
-        size = ["--states", "2", "--warmup", "8"] if tiny else ["--states", str(a.states)]
+        size = ["--groups", "2", "--rounds", "1", "--warmup", "4"] if tiny else ["--groups", str(a.states)]
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
         proto = ["--protocol", a.protocol] if a.protocol else []
@@ -777,7 +775,8 @@ def main(argv=None) -> int:
         "--tactile-model", default="proportional", choices=("proportional", "literal"), help="sensor model"
     )
     sig.add_argument("--protocol", default=None, help="task protocol of the random-action steps")
-    sig.add_argument("--states", type=int, default=512, help="states per probe (x 9 worlds; --tiny: 2)")
+    sig.add_argument("--states", type=int, default=120,
+                     help="states per round of each probe (groups of 9 replicas; --tiny: 2)")  # fmt: skip
     sig.add_argument("--action-std", type=float, default=0.8, help="std of the random actions")
     a = p.parse_args(argv)
     import torch

@@ -4,6 +4,7 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from script_loader import load_script
 
@@ -149,58 +150,50 @@ def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     assert r["contacts"].shape == r["rows"].shape == (6,)
 
 
-def test_guidance_signal_probe_replicates_states_and_reports(tmp_path):
-    """Replicated worlds hold their source's state exactly (same action -> same turn), and the probe writes
-    its figures for the states with a bias."""
-    import torch
-
+def test_guidance_signal_probe_checks_its_replicas_and_reports(tmp_path):
+    """The probe's check group turns the object identically, and it writes its figures and states for the
+    states with a bias; the suite's signal preset and the benchmark page read the same file."""
     mod = _load("guidance_signal")
-    from dexmani_warp.tasks import make_env
-
-    name = json.loads((BENCH.parent / "assets_usd/objects/cap/seen/manifest.json").read_text())
-    name = (name["objects"] if isinstance(name, dict) else name)[0]["name"]
-    env = make_env("cap", "leap", 4, "cpu", seed=0, objects=(name,))  # one object in every world
-    for _ in range(5):
-        env.step(0.1 * torch.randn(4, env.num_actions))
-
-    class NoWrapper:
-        pass
-
-    mod.replicate_states(env, NoWrapper(), torch.tensor([0, 0, 0, 0]), torch.arange(4))
-    theta0 = env.theta.clone()
-    assert torch.equal(env._q[1], env._q[0]) and torch.equal(env.m_t[3], env.m_t[0])
-    a = torch.full((4, env.num_actions), 0.2)
-    env.step(a)
-    dt = env.theta - theta0
-    assert torch.allclose(dt, dt[:1].expand(4), atol=1e-5), dt
-    out = tmp_path / "signal.json"
-    mod.main(["--random", "--action-std", "0.1", "--device", "cpu", "--states", "2", "--warmup", "8",
-              "--json", str(out)])  # fmt: skip
+    out, npz = tmp_path / "signal.json", tmp_path / "states.npz"
+    mod.main(["--random", "--action-std", "0.3", "--device", "cpu", "--groups", "2", "--rounds", "2",
+              "--warmup", "4", "--gap", "1", "--protocol", "paper", "--json", str(out),
+              "--states-out", str(npz)])  # fmt: skip
     res = json.loads(out.read_text())
-    assert res["states"] == 2 and 0.0 <= res["active_share"] <= 1.0 and res["phantom_rate"] <= 0.01
+    assert res["replica_spread"] <= mod.MAX_REPLICA_SPREAD and res["groups"] == 2
+    assert 0.0 <= res["active_share"] <= 1.0 and res["phantom_rate"] <= 0.01
     assert res["prior_sha256"] == mod.file_sha256(res["settings"]["prior"]) and len(res["prior_sha256"]) == 64
     for k in mod.FIGURES:
         assert set(res[k]) == {"mean", "sem", "n"}
-    assert res["energy_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
-    assert 1e-3 <= res["reach"] <= 1.0  # the share of the commanded displacement the joints covered
-    tip = res["tip_cosine_free"]
-    assert tip["n"] == 0 or -1.0 <= tip["mean"] <= 1.0
+    assert res["energy_local_spearman"]["n"] == res["random_spearman"]["n"] == res["states_used"]
+    if res["states_used"]:
+        import numpy as np
+
+        with np.load(npz) as st:
+            assert st["dtheta"].shape == (res["states_used"], 9) and (st["active"].sum(-1) >= 2).all()
     # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
     suite = load_script("bench/suite.py", "suite")
     R = sys.modules["results"]
     (row,) = suite.parse_signal(None, "", tmp_path, None)
-    assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.1)")
-    assert row["states_used"] == res["states_used"] and "energy_spearman_sem" in row
+    assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.3)")
+    assert row["states_used"] == res["states_used"] and "energy_local_spearman_sem" in row
     assert set(suite.SIGNAL_SCORES) == set(mod.SCORES)  # every score of the probe reaches the record
-    got, want = row["energy_other_m_spearman"], res["energy_other_m_spearman"]["mean"]
-    assert got == want or (got != got and want != want)  # equal, or both NaN (no state had a bias)
-    result = {"schema": R.SCHEMA, "kind": "guidance_signal", "topic": "t", "date": "2026-12-16",
+    result = {"schema": R.SCHEMA, "kind": "guidance_signal", "topic": "t", "date": "2026-12-22",
               "commit": None, "device": R.device_info("cpu"), "versions": {}, "command": ["c"],
               "settings": {}, "figures": [row]}  # fmt: skip
     R.write(tmp_path / "m", result)
     report = load_script("bench/report_benchmarks.py").report
     page = report(R.load_all(tmp_path), R.sim_defaults(), tmp_path)
-    assert "The guidance's signal on the robot" in page and "| cap | random (std 0.1) |" in page
+    assert "The guidance's signal on the robot" in page and "| cap | random (std 0.3) |" in page
+
+
+def test_probe_groups_hold_one_object_and_cover_all():
+    mod = _load("guidance_signal")
+    world_object = np.repeat(np.arange(3), 18)  # 3 objects, 2 groups of 9 each
+    g = mod.object_groups(world_object, 9, 5)
+    assert g.shape == (5, 9) and all(len(set(world_object[row])) == 1 for row in g)
+    assert set(world_object[g[:3, 0]]) == {0, 1, 2}  # round-robin over the objects
+    with pytest.raises(ValueError, match="only 6 groups"):
+        mod.object_groups(world_object, 9, 7)
 
 
 def test_human_pace_reports_switches_and_fixed_windows(tmp_path, capsys):

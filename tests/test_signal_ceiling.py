@@ -1,0 +1,42 @@
+"""bench/signal_ceiling.py: a rung whose input determines the turn learns to rank it on held-out objects; the
+bias cosine finds the direction of the turn's gradient."""
+
+import json
+
+import numpy as np
+from script_loader import load_script
+
+
+def _states(S=180, C=9, A=16, D=16, objects=6, seed=0):
+    rng = np.random.default_rng(seed)
+    xi = np.concatenate([np.zeros((S, 1, A)), 0.1 * rng.standard_normal((S, C - 1, A))], 1)
+    w = np.zeros(A)
+    w[:3] = 1.0  # the turn depends on three action dimensions
+    dtheta = xi @ w + 1e-3 * rng.standard_normal((S, C))
+    v = rng.standard_normal((S, C, 6))
+    st = {"dtheta": dtheta, "valid": np.ones((S, C), bool), "xi": xi, "a0": rng.uniform(-1, 1, (S, A)),
+          "q": rng.standard_normal((S, D)), "m": rng.standard_normal((S, 6)),
+          "d": np.tile([0, 0, 1.0], (S, 1)),
+          "active": rng.random((S, 5)) < 0.5, "p": rng.standard_normal((S, 5, 3)) * 0.05,
+          "Ju": rng.standard_normal((S, C, 5, 3)) * 0.01, "v_target": v, "v_local": v,
+          "object": np.arange(S) % objects, "group": np.arange(S) // 2}  # fmt: skip
+    for k in ("energy_target", "energy_local", "greedy_m_target", "greedy_m_local", "kinematic",
+              "realized_contacts", "random"):  # fmt: skip
+        st[f"score_{k}"] = rng.random((S, C))
+    st["score_kinematic"] = -dtheta  # an oracle in the kinematic slot: its cosine must be high
+    return {k: np.asarray(v, np.float32) if np.asarray(v).dtype == np.float64 else np.asarray(v)
+            for k, v in st.items()}  # fmt: skip
+
+
+def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
+    path = tmp_path / "states.npz"
+    np.savez(path, **_states())
+    mod = load_script("bench/signal_ceiling.py")
+    out = tmp_path / "c.json"
+    mod.main([str(path), "--seeds", "1", "--folds", "3", "--epochs", "100", "--json", str(out)])
+    res = json.loads(out.read_text())
+    rungs = res["rungs"]
+    assert rungs["d_actions"]["object_heldout"]["spearman"]["mean"] > 0.6  # xi decides the turn
+    assert abs(rungs["a_m_eq9"]["object_heldout"]["spearman"]["mean"]) < 0.15  # random directions: nothing
+    assert res["probe"]["kinematic"]["spearman"]["mean"] > 0.95
+    assert res["bias"]["kinematic"]["argmin"]["mean"] > 0.3 > abs(res["bias"]["random"]["argmin"]["mean"])
