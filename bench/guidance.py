@@ -15,9 +15,12 @@ time). Parts:
   nn.MultiheadAttention), eager, eager + CUDA graph, compiled, compiled + CUDA graph — with TFLOP/s
   (torch's FLOP counter) and GB/s of a modelled traffic (``encoder_traffic_bytes``).
 - iterations (--iterations): PPO, DexMani (z every --encode-every steps and every step, the paper's
-  setting) and VT, one env, the same PPO settings; each run's rollout split (task env.step, render, frame
-  history, encoder, guidance, rest) from CUDA events around those calls, then the ratios to PPO and render /
-  encoder milliseconds per control step.
+  setting) and VT, one env, the same PPO settings, each assembled by ``rl/build.py`` as ``train/run.py``
+  assembles it (PPO steps the task env itself; the others their method wrapper) and run by its
+  ``DexOnPolicyRunner`` with the training logger on (sync-free episode sums, TensorBoard into a temporary
+  folder) and no checkpoint writes; each run's rollout split (task env.step, render, frame history, encoder,
+  guidance, rest) from CUDA events around those calls, then the ratios to PPO and render / encoder
+  milliseconds per control step.
 
 ``--json`` writes every figure with the device and library versions (atomic write).
 Target (docs/architecture.md): whole guidance <= 1 ms per control step at 8192 envs on an H100.
@@ -283,11 +286,26 @@ def _set_encoder(prior, mode: str, device) -> None:
     prior.capture_encoder("graph" in mode)
 
 
-def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
-    """Wall time per rsl_rl iteration, PPO vs DexMani vs VT (one env, same PPO settings); their parts."""
-    from rsl_rl.runners import OnPolicyRunner
+def _runner_class():
+    """The training runner as ``train/run.py`` runs it between checkpoints: ``DexOnPolicyRunner`` (sync-free
+    logger) with rsl_rl's save at the end of every ``learn`` call skipped."""
+    from dexmani_warp.rl.runner import DexOnPolicyRunner
 
-    from dexmani_warp.rl.methods import MethodConfig, build_method
+    class BenchRunner(DexOnPolicyRunner):
+        def save(self, path: str, infos: dict | None = None) -> None:
+            pass
+
+    return BenchRunner
+
+
+def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
+    """Wall time per rsl_rl iteration, PPO vs DexMani vs VT (one env, same PPO settings); their parts.
+
+    Each run is assembled by ``rl/build.py``'s ``build`` around the shared task env and stepped by the
+    training runner (``DexOnPolicyRunner``, logger on, into a temporary folder)."""
+    import tempfile
+
+    from dexmani_warp.rl.build import BuildCfg, build
     from dexmani_warp.rl.ppo import ppo_preset
 
     every = args.encode_every
@@ -301,12 +319,12 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
     print(
         f"iteration task={args.task} hand={args.hand} envs={env.num_envs} PPO preset={args.preset} "
         f"steps/iter={ppo_preset(args.preset).num_steps_per_env} SimCfg overrides={args.sim or 'none'} "
-        f"encoder={args.encoder}"
+        f"encoder={args.encoder} runner=DexOnPolicyRunner (rl/build.py)"
     )
     rows = out.setdefault("iterations", [])
+    runner_cls = _runner_class()
     tp = {}  # PPO's s / iteration, per NaN-check setting
     for method, every_m, nan_check in [(m, e, False) for m, e in runs] + nan_runs:
-        mcfg = MethodConfig(ppo=ppo_preset(args.preset), encode_every=every_m)
         prior = None
         if method != "ppo":
             prior = priors.get(method)
@@ -319,12 +337,17 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
                     print(f"  ({method}: random weights; its encoder is the DexMani prior's, same shapes)")
                 priors[method] = prior
             _set_encoder(prior, args.encoder, device)  # also drops graphs of the previous run's buffers
-        wenv, cfg = build_method(method, env, prior, mcfg)
-        cfg["check_for_nan"] = nan_check
-        runner = OnPolicyRunner(wenv, cfg, log_dir=None, device=str(device))
+        bcfg = BuildCfg(
+            task=args.task, hand=args.hand, method=method, prior=None if prior is None else "frozen prior",
+            preset=args.preset, device=str(device), encode_every=every_m, sim=list(args.sim),
+        )  # fmt: skip
+        log_dir = tempfile.TemporaryDirectory(prefix="bench_guidance_")
+        built = build(bcfg, log_dir=log_dir.name, runner_cls=runner_cls, prior=prior, env=env)
+        runner, wenv = built.runner, built.train_env
+        runner.cfg["check_for_nan"] = nan_check
         parts = PartTimer(device)  # CUDA events on the stream: no host syncs added to the rollout
         parts.wrap(runner.alg, "update", "update")
-        parts.wrap(wenv.env, "step", "task env.step")  # physics, sensing, rewards, resets
+        parts.wrap(built.env, "step", "task env.step")  # physics, sensing, rewards, resets
         if method != "ppo":
             parts.wrap(wenv, "_update_history", "vision")  # camera reset DR + render + history + encoder
             parts.wrap(wenv.camera, "render", "render")
@@ -348,13 +371,15 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
         ud = tot["update"]
         parts.unwrap()  # the task env (and the prior) are shared by the next run
 
-        def rollout_step(runner=runner, wenv=wenv):  # what learn() does per control step, bar the logger
+        def rollout_step(runner=runner, wenv=wenv):  # what learn() does per control step
             with torch.inference_mode():
                 obs, rew, dones, extras = wenv.step(runner.alg.act(wenv.get_observations()))
                 runner.alg.process_env_step(obs, rew, dones, extras)
+                runner.logger.process_env_step(rew, dones, extras)
 
         syncs = host_syncs(rollout_step, device)
-        del runner, wenv
+        del runner, wenv, built
+        log_dir.cleanup()
         if device.type == "cuda":
             torch.cuda.empty_cache()
         steps = calls["task env.step"]
@@ -374,7 +399,9 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
         rows.append(r)
         name = {"ppo": "PPO", "dexmani": "DexMani", "vt": "VT"}.get(method, method)
         nan = "; rsl_rl NaN check on" if nan_check else ""
-        enc = "" if method == "ppo" else f"encoder every {every_m}{' (the paper)' if every_m == 1 else ''}; "
+        compiled = ", torch.compile" if "compile" in args.encoder else ""
+        paper = " (the paper)" if every_m == 1 else ""
+        enc = "" if method == "ppo" else f"encoder every {every_m}{compiled}{paper}; "
         tg = tot.get("guidance", 0.0)
         print(
             f"  {name:8s} {td:8.3f} s / iteration  ({r['x_ppo']:.2f}x PPO; {enc}rollout {td - ud:.3f} s, "

@@ -60,6 +60,10 @@ def rows_of(found: list[tuple[Path, dict]], kind: str, defaults: dict) -> list[R
         for i, row in enumerate(res["figures"]):
             sim = row.get("sim_resolved")
             label = " ".join(R.sim_diff(sim, defaults)) if sim else "—"
+            if kind == "sim_throughput":  # the task protocol and a staggered start are settings too
+                extra = [f"protocol={row['protocol']}"] if row.get("protocol", "default") != "default" else []
+                extra += ["random episode length"] if row.get("random_episode_length") else []
+                label = " ".join(([label] if label else []) + extra)
             out.append(Row(folder, res, i, row, label or "defaults"))
     return out
 

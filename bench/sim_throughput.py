@@ -7,6 +7,7 @@
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --sim dt=1/120 njmax=64
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --variants "" tolerance=1e-6 \
         iterations=5,collide_every=2        # one row per SimCfg override set, all in one process
+    python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --protocol paper --random-episode-length
 
 Prints the device, the configuration and, per (hand, task, N): control env-steps/s of ``env.step`` (physics,
 sensing, obs, reward, masked resets), control env-steps/s of the physics graph alone (new targets every step
@@ -15,7 +16,10 @@ build seconds, ``row overflow`` (the (world, control step) pairs of the warm-up 
 constraint rows overflowed ``njmax``, plus the worlds that overflowed in the physics-only loop), ``rows
 peak`` (the most constraint rows of one world at the end of an env.step), ``contacts peak`` (the most
 contacts per world, pooled, of one collision pass in an env.step: compare with ``nconmax``) and the
-settings. ``--out`` appends the rows to a JSON list (atomic write), with ``exploded`` and
+settings. ``--protocol`` builds the envs under a task protocol (``paper``: its reset noise and per-episode
+object dynamics, written into the model at every reset); ``--random-episode-length`` starts the worlds at
+random points of their episodes as training does, so that the timed steps hold about N / episode length
+resets each. ``--out`` appends the rows to a JSON list (atomic write), with ``exploded`` and
 ``contact_overflow`` (control steps in which a pass found more contacts than the buffer holds).
 """
 
@@ -27,6 +31,7 @@ import json
 import os
 import sys
 import time
+from dataclasses import asdict, replace
 
 import torch
 
@@ -34,18 +39,32 @@ from dexmani_warp.atomic import atomic_write_json
 from dexmani_warp.cli import run_main
 
 
-def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, sim: tuple = ()) -> dict:
+def measure(
+    task: str, hand: str, n: int, device: str, steps: int, warmup: int, sim: tuple = (),
+    protocol: str = "default", random_episode_length: bool = False,
+) -> dict:  # fmt: skip
     """Build one env and time ``steps`` control steps after ``warmup`` (graph capture happens in warm-up).
 
-    ``sim``: ``SimCfg`` overrides as ``field=value`` strings (``dt=1/120``).
+    ``sim``: ``SimCfg`` overrides as ``field=value`` strings (``dt=1/120``). ``protocol``: the task protocol
+    (``tasks.cfg.PROTOCOLS``: its reset noise and per-episode object dynamics). ``random_episode_length``:
+    start the worlds at random points of their episodes, as ``train/run.py`` does (rsl_rl's
+    ``init_at_random_ep_len``), so that about N / episode_length worlds reset in every timed step.
     """
     import warp as wp
     from dexmani_warp.tasks import make_env
-    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+    from dexmani_warp.tasks.cfg import sim_cfg_from_strings, task_overrides
 
+    kw = task_overrides((), protocol)  # a protocol may set SimCfg fields too: --sim goes on top of them
+    over = sim_cfg_from_strings(sim)
+    named = {x.partition("=")[0].strip() for x in sim}
+    kw["sim"] = over if "sim" not in kw else replace(kw["sim"], **{f: getattr(over, f) for f in named})
     t0 = time.perf_counter()
-    env = make_env(task, hand, n, device, sim=sim_cfg_from_strings(sim))
+    env = make_env(task, hand, n, device, **kw)
     build = time.perf_counter() - t0
+    if random_episode_length:
+        env.episode_length_buf.copy_(
+            torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
+        )
     gen = torch.Generator(device=device).manual_seed(0)
     acts = [torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
     for k in range(warmup):
@@ -84,7 +103,20 @@ def measure(task: str, hand: str, n: int, device: str, steps: int, warmup: int, 
         "contacts_peak": max(warm["contacts_peak"], stats["contacts_peak"]),
         "contact_overflow": int(warm["contact_overflow"] + stats["contact_overflow"]),
         "sim": list(sim),
+        "sim_resolved": asdict(env.cfg.sim),  # the SimCfg the env ran with (the protocol's included)
+        "protocol": protocol,
+        "random_episode_length": random_episode_length,
     }
+
+
+def settings_label(sim: tuple, a) -> str:
+    """The settings column: the SimCfg overrides, the protocol and the staggered start when not default."""
+    parts = list(sim)
+    if a.protocol != "default":
+        parts.append(f"protocol={a.protocol}")
+    if a.random_episode_length:
+        parts.append("random episode length")
+    return " ".join(parts) or "defaults"
 
 
 def main(argv=None) -> None:
@@ -114,6 +146,14 @@ def main(argv=None) -> None:
         default=[""],
         metavar="F=V[,F=V]",
         help="override sets, one row each on top of --sim ('' = --sim alone), built in turn by one process",
+    )
+    p.add_argument(
+        "--protocol", default="default", help="task protocol (tasks/cfg.py PROTOCOLS: default | paper)"
+    )
+    p.add_argument(
+        "--random-episode-length",
+        action="store_true",
+        help="start the worlds at random points of their episodes (as training does): resets in every step",
     )
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
     a = p.parse_args(argv)
@@ -147,14 +187,14 @@ def main(argv=None) -> None:
         for n in sizes:
             for variant in a.variants:
                 sim = tuple(a.sim) + tuple(v for v in variant.split(",") if v)
-                r = measure(task, hand, n, device, steps, warm, sim)
+                r = measure(task, hand, n, device, steps, warm, sim, a.protocol, a.random_episode_length)
                 gc.collect()  # the previous env's Warp arrays go back to the pool before the next build
                 rows.append({**r, "device": name})
                 print(
                     f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
                     f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
                     f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} | {r['row_overflow']} | "
-                    f"{r['rows_peak']} | {r['contacts_peak']:.2f} | {' '.join(sim) or 'defaults'} |",
+                    f"{r['rows_peak']} | {r['contacts_peak']:.2f} | {settings_label(sim, a)} |",
                     flush=True,
                 )
                 if a.out:  # after every row: a run cut short keeps what it measured

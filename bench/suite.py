@@ -1,6 +1,7 @@
 """The benchmark suite: run the bench/*.py scripts on this machine and record each step in results/.
 
-    python bench/suite.py throughput            # LEAP + cap, 8192 worlds, the defaults (a few minutes)
+    python bench/suite.py throughput            # LEAP + cap, 8192 worlds: the defaults, with resets in every
+                                                # step, and the paper protocol (a few minutes)
     python bench/suite.py grid                  # every hand on cap and every task on LEAP at 8192; peaks
     python bench/suite.py accuracy              # the dt check at scale (256 worlds, 100 steps, 1/960 ref)
     python bench/suite.py profile               # step profile + kernel trace, guidance, vision, kernels
@@ -96,7 +97,7 @@ def simcfg_from_repr(line: str) -> dict:
 def parse_throughput(step: Step, text: str, folder: Path, args) -> list[dict]:
     rows = json.loads((folder / "rows.json").read_text())
     for row in rows:
-        row["sim_resolved"] = R.sim_resolved(row["sim"])
+        row["sim_resolved"] = row.get("sim_resolved") or R.sim_resolved(row["sim"])  # the env's own SimCfg
         row.pop("device", None)
     return rows
 
@@ -419,6 +420,7 @@ def steps_of(preset: str, a) -> list[Step]:
     n = 2 if tiny else 8192
     size = ["--sizes", str(n)]
     if preset == "throughput":
+        staggered = ["--random-episode-length"]
         return [
             Step(
                 "leap_cap",
@@ -427,7 +429,23 @@ def steps_of(preset: str, a) -> list[Step]:
                 [*thr, "--hands", "leap", "--tasks", *size],
                 parse_throughput,
                 files={"rows.json": "rows"},
-            )
+            ),
+            Step(
+                "leap_cap_resets",
+                "sim_throughput",
+                f"LEAP + cap throughput at {n} worlds, episodes staggered (resets in every step)",
+                [*thr, "--hands", "leap", "--tasks", *size, *staggered],
+                parse_throughput,
+                files={"rows.json": "rows"},
+            ),
+            Step(
+                "leap_cap_paper",
+                "sim_throughput",
+                f"LEAP + cap throughput at {n} worlds, paper protocol, episodes staggered",
+                [*thr, "--hands", "leap", "--tasks", *size, "--protocol", "paper", *staggered],
+                parse_throughput,
+                files={"rows.json": "rows"},
+            ),
         ]
     if preset == "grid":
         out = [
