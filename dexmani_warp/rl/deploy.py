@@ -149,6 +149,7 @@ class DeployedPolicy(nn.Module):
         self.norm = copy.deepcopy(actor.obs_normalizer)
         self.base, self.res = copy.deepcopy(actor.base), copy.deepcopy(actor.res)
         self.sizes, self.names, self.A, self.lam = sizes, names, actor.A, actor.lam
+        self.bias_scale = float(getattr(actor, "bias_scale", 1.0))
         self.in_groups = [names.index(n) for n in actor.base_groups + actor.residual_groups]
         self.has_guidance = g is not None and actor.guidance_group is not None and g.cfg.mode != "zero"
         self.D = actor.num_dofs
@@ -158,6 +159,7 @@ class DeployedPolicy(nn.Module):
             c = g.cfg
             self.mode, self.desc = c.mode, c.descriptor
             self.K, self.sigma, self.b_max = c.num_candidates, c.sigma_a, c.b_max
+            self.local, self.travel = c.displacement == "local", c.local_travel
             self.eps_m, self.lambda_g, self.stationary, self.min_contacts = (
                 c.eps_m,
                 c.lambda_g,
@@ -181,6 +183,13 @@ class DeployedPolicy(nn.Module):
         cand = torch.cat([a0[:, None], (a0[:, None] + self.sigma * xi).clamp(-1.0, 1.0)], 1)
         q_tar = self.q_lo + 0.5 * (cand + 1.0) * (self.q_hi - self.q_lo)
         u = q_tar - q[:, None]
+        if self.local:  # Guidance.evaluation_point: the largest touching fingertip moves local_travel
+            tip = (J[:, None] @ u[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5]
+            touch = (act > 0.5)[:, None].expand_as(tip)
+            pick = touch | ~touch.any(-1, keepdim=True)
+            travel = torch.where(pick, tip, torch.zeros_like(tip)).amax(-1, keepdim=True)
+            u = (self.travel / travel.clamp_min(1e-9)).clamp(max=1.0) * u
+            q_tar = q[:, None] + u
         p_c, J_c = self.kin(q_tar)
         if self.desc == "human_action":
             m_a = self.retarget(p_c)
@@ -212,7 +221,7 @@ class DeployedPolicy(nn.Module):
         x = self.norm(torch.cat([parts[i] for i in self.in_groups], -1))
         mu0 = self.base(x[:, : self.base[0].in_features])
         b = self._bias(parts, mu0, xi) if self.has_guidance else torch.zeros_like(mu0)
-        mur = self.res(torch.cat([x, mu0, b], -1))
+        mur = self.res(torch.cat([x, mu0, self.bias_scale * b], -1))
         return (mu0 + self.lam * mur).clamp(-1.0, 1.0)
 
 

@@ -118,6 +118,8 @@ def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, came
             "activation": p.activation,
             "obs_normalization": p.obs_normalization,
             "lam": cfg.lam_r,
+            # b in units of its clip: on the scale of a0 and of the normalised inputs (|b| <= 0.1 otherwise)
+            "bias_scale": 1.0 / gcfg.b_max,
             "base_init_std": p.init_std,
             "res_init_std": cfg.res_init_std,
         }

@@ -37,6 +37,8 @@ class ResidualActor(nn.Module):
         guidance: the shared ``Guidance`` object (not a submodule: the frozen prior stays out of state_dict).
         num_dofs: hand DOFs D (to unpack the guidance group).
         lam: lambda_R; kept for export (the wrapper executes the action).
+        bias_scale: b enters the residual as ``bias_scale * b`` (1 / b_max puts it on the scale of a0 and of
+            the normalised inputs, [-1, 1]; the stored b stays unscaled).
     """
 
     is_recurrent = False
@@ -58,6 +60,7 @@ class ResidualActor(nn.Module):
         activation: str = "elu",
         obs_normalization: bool = True,
         lam: float = 0.5,
+        bias_scale: float = 1.0,
         base_init_std: float = 0.8,
         res_init_std: float = 0.3,
     ):
@@ -72,7 +75,7 @@ class ResidualActor(nn.Module):
                 )
         self.base_groups, self.residual_groups = list(base_groups), list(residual_groups)
         self.guidance_group, self.z_group, self.manip_group = guidance_group, z_group, manip_group
-        self.num_dofs, self.lam = int(num_dofs), float(lam)
+        self.num_dofs, self.lam, self.bias_scale = int(num_dofs), float(lam), float(bias_scale)
         object.__setattr__(self, "guidance", guidance)  # plain attribute: not a submodule, not in state_dict
         self.export_groups = (
             self.base_groups + self.residual_groups + ([guidance_group] if guidance_group else [])
@@ -114,13 +117,13 @@ class ResidualActor(nn.Module):
         mu0 = self.base(x[:, : self.base_dim])
         if not stochastic_output:  # deterministic: a0 = mu0
             b = self.bias(obs, mu0)
-            return torch.cat([mu0, self.res(torch.cat([x, mu0.detach(), b], -1)), b], -1)
+            return torch.cat([mu0, self.res(torch.cat([x, mu0.detach(), self.bias_scale * b], -1)), b], -1)
         a0 = mu0 + self.log_std0.exp() * torch.randn_like(mu0)
         self._cache, self._sampled = (x, mu0), None
         if torch.is_grad_enabled():  # PPO.update: the sample is discarded, log-prob uses stored actions
             return torch.cat([a0, torch.zeros_like(a0), torch.zeros_like(a0)], -1).detach()
         b = self.bias(obs, a0)
-        mur = self.res(torch.cat([x, a0, b], -1))
+        mur = self.res(torch.cat([x, a0, self.bias_scale * b], -1))
         self._set_dist(mu0, mur)
         da = mur + self.log_stdr.exp() * torch.randn_like(mur)
         self._sampled = torch.cat([a0, da, b], -1).detach()
@@ -137,7 +140,7 @@ class ResidualActor(nn.Module):
         if s is not None and outputs.data_ptr() == s.data_ptr() and outputs.shape == s.shape:
             return self._dist.log_prob(outputs[..., : 2 * A]).sum(-1)
         a0, b = outputs[..., :A], outputs[..., 2 * A :]
-        self._set_dist(mu0, self.res(torch.cat([x, a0, b], -1)))
+        self._set_dist(mu0, self.res(torch.cat([x, a0, self.bias_scale * b], -1)))
         return self._dist.log_prob(outputs[..., : 2 * A]).sum(-1)
 
     @property

@@ -43,11 +43,11 @@ def test_torch_kinematics_and_manipulability_match_the_kernels(env):
     )  # incl. 1- and 2-contact rows
 
 
-def _trained_actor(env, mode="energy", method="dexmani"):
+def _trained_actor(env, mode="energy", method="dexmani", displacement="target"):
     torch.manual_seed(0)
     cfg = MethodConfig(
         ppo=ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hidden=[32, 32]),
-        guidance=GuidanceConfig(mode=mode),
+        guidance=GuidanceConfig(mode=mode, displacement=displacement),
     )
     wenv, rcfg = build_method(method, env, tiny_frozen_prior(method), cfg)
     runner = OnPolicyRunner(wenv, rcfg, log_dir=None, device="cpu")
@@ -57,9 +57,13 @@ def _trained_actor(env, mode="energy", method="dexmani"):
     return wenv, actor
 
 
-@pytest.mark.parametrize("method,mode", [("dexmani", "energy"), ("dexmani", "greedy-m"), ("vta-e", "energy")])
-def test_deployed_policy_equals_training_actor(env, method, mode):
-    wenv, actor = _trained_actor(env, mode, method)
+@pytest.mark.parametrize(
+    "method,mode,displacement",
+    [("dexmani", "energy", "target"), ("dexmani", "energy", "local"), ("dexmani", "greedy-m", "local"),
+     ("vta-e", "energy", "target")],
+)  # fmt: skip
+def test_deployed_policy_equals_training_actor(env, method, mode, displacement):
+    wenv, actor = _trained_actor(env, mode, method, displacement)
     obs = wenv.get_observations()
     N, K, A = wenv.num_envs, actor.guidance.cfg.num_candidates, actor.A
     seed = 11

@@ -112,3 +112,18 @@ def test_rollout_log_prob_reuses_the_sampled_residual(allegro_model):
         lp_again = actor.get_output_log_prob(u.clone())  # another tensor: re-conditioned on its a0, b
         assert len(calls) == 2
     torch.testing.assert_close(lp, lp_again, rtol=0, atol=1e-6)
+
+
+def test_bias_enters_the_residual_in_units_of_its_clip(allegro_model):
+    """b (|b| <= b_max = 0.1) reaches the residual as b / b_max, on the scale of a0 and the normalised inputs."""
+    wenv, runner = _runner(allegro_model)
+    actor = runner.alg.actor
+    assert actor.bias_scale == pytest.approx(1.0 / actor.guidance.cfg.b_max)
+    seen = []
+    hook = actor.res.register_forward_hook(lambda m, inp, out: seen.append(inp[0][:, -A:].clone()))
+    with torch.inference_mode():
+        u = actor(wenv.get_observations())
+    hook.remove()
+    b = u[:, 2 * A :]
+    assert b.abs().max() > 0
+    torch.testing.assert_close(seen[0], b / actor.guidance.cfg.b_max)
