@@ -115,7 +115,7 @@ def test_rollout_log_prob_reuses_the_sampled_residual(allegro_model):
 
 
 def test_bias_enters_the_residual_in_units_of_its_clip(allegro_model):
-    """b (|b| <= b_max = 0.1) reaches the residual as b / b_max, on the scale of a0 and the normalised inputs."""
+    """b (|b| <= b_max = 0.1) reaches the residual as b / b_max, the scale of a0 and the normalised inputs."""
     wenv, runner = _runner(allegro_model)
     actor = runner.alg.actor
     assert actor.bias_scale == pytest.approx(1.0 / actor.guidance.cfg.b_max)
