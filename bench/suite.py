@@ -652,12 +652,14 @@ def steps_of(preset: str, a) -> list[Step]:
     if preset == "signal":
         size = ["--groups", "2", "--rounds", "1", "--warmup", "4"] if tiny else ["--groups", str(a.states)]
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
+        probe += ["--states-out", "{folder}/states.npz"]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
         proto = ["--protocol", a.protocol] if a.protocol else []
         rand = ["--random", "--action-std", str(a.action_std)]
 
         def signal_step(name: str, topic: str, source: list[str]) -> Step:
-            files = {"signal.json": "the probe's figures (mean, sem, n)"}
+            files = {"signal.json": "the probe's figures (mean, sem, n)",
+                     "states.npz": "every used state's arrays (bench/signal_ceiling.py reads them)"}  # fmt: skip
             return Step(name, "guidance_signal", topic, [*probe, *source], parse_signal, files=files)
 
         out = [signal_step("checkpoint", f"the guidance's signal on the states of {a.checkpoint}",
