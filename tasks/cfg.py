@@ -354,9 +354,9 @@ def _merged(items, protocol: str, settings: dict | None) -> dict[str, str]:
     return flat
 
 
-def _parse(key: str, text: str, kind: str):
+def _parse(key: str, text: str, kind: str, field: str = ""):
     """``text`` as a value of dataclass field type ``kind`` (bool | int | float | str | float | None);
-    ``1/60``-style fractions for floats."""
+    ``1/60``-style fractions for floats. ``key`` and ``field`` (``SimCfg.dt``) name it in the error."""
     try:
         if kind == "bool":
             if text.lower() not in ("true", "false", "1", "0"):
@@ -369,7 +369,8 @@ def _parse(key: str, text: str, kind: str):
             return float(num) / float(den) if den else float(num)
         return text
     except (ValueError, ZeroDivisionError):
-        raise ValueError(f"{key}={text}: {text!r} is not a valid {kind}") from None
+        where = f" for {field}" if field else ""
+        raise ValueError(f"{key}={text}: {text!r} is not a valid {kind}{where}") from None
 
 
 def task_overrides(
@@ -400,7 +401,7 @@ def task_overrides(
                 f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.* for "
                 "ResetCfg, ObsCfg, SimCfg and the PPO baseline)"
             )
-        value = _parse(f"--env {key}", text, types[name])
+        value = _parse(f"--env {key}", text, types[name], f"{cls.__name__}.{name}")
         if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
             raise ValueError(f"--env {key}: set by its own command-line option")
         (sub[grp] if grp else out)[name] = value
@@ -451,5 +452,5 @@ def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | N
         key, sep, text = item.partition("=")
         if not sep or key not in types:
             raise ValueError(f"--sim {item!r}: expected field=value with field one of {sorted(types)}")
-        kw[key] = _parse(f"--sim {key}", text, types[key])
+        kw[key] = _parse(f"--sim {key}", text, types[key], f"SimCfg.{key}")
     return SimCfg(**kw)

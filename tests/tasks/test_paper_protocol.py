@@ -88,6 +88,15 @@ def test_hand_gravity_is_compensated():
     bodies = range(hand.body_offset, hand.body_offset + hand.body_count)
     hand_gc = [gc[i] for i, b in enumerate(mjc_to_newton) if b in bodies]
     assert hand_gc and all(g == 1.0 for g in hand_gc)
+    # the flat hand held at 0 does not sag (with gravity the weak drive leaves up to 0.04 rad after 1 s)
+    env._reset_worlds(torch.ones(env.num_envs, dtype=torch.bool))
+    noise, env.cfg.action_noise = env.cfg.action_noise, 0.0
+    a = torch.tensor(env.hand.target_to_action([0.0] * env.num_actions), dtype=torch.float32)
+    for _ in range(60):
+        env.step(a.expand(env.num_envs, -1))
+    env.cfg.action_noise = noise
+    assert float(env.joint_q.abs().max()) < 2e-3
+    env._reset_worlds(torch.ones(env.num_envs, dtype=torch.bool))
 
 
 def test_cap_is_damped_by_vtdexmanips_0_1_without_friction_and_stops_at_once():
