@@ -43,7 +43,7 @@ class PPOCfg:
     # the privileged state (TaskCfg.privileged_critic) or "policy"; "joints" = VTDexManip's PPO input
     # (base/shadow_hand.py compute_robot_state: joint positions scaled to [-1, 1] and 0.2 x velocities)
     actor_obs: str = "policy"
-    critic_obs: str = "critic"
+    critic_obs: str = "critic"  # the critic's group, one of the same ("joints" for both = VTDexManip's)
     save_interval: int = 50  # iterations between checkpoints
     # rsl_rl's NaN check of every observation group, rewards and dones: a host sync per group and step. Off:
     # the task envs return finite values by construction (nan_to_num, exploded worlds reset and counted)
