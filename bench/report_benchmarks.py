@@ -684,6 +684,34 @@ def report(found, defaults, base: Path) -> str:
             r.gpu,
         ),
     )
+    out += sec_simple(
+        found,
+        defaults,
+        base,
+        "signal_ceiling",
+        "The ceiling of the signal (`bench/signal_ceiling.py`)",
+        "On the probe's states (above): energies trained on the robot's own turns (rungs a–d: m_t, d and the "
+        "Eq. 9 direction; the local direction; the kinematic cue; q, a0 and ξ), scored on held-out objects, "
+        "beside the probe's scores on the same states (the human prior's energy, greedy-M, the kinematic "
+        "rule, random). Spearman(−S, Δθ) and the pick's gain over the candidates' mean [mrad], mean "
+        "± standard error over states; for the rungs also on held-out episodes and the spread over "
+        "training seeds; for the probe's scores the cosine of their bias with the turn's gradient over the "
+        "candidates.",
+        [
+            ("task", lambda rs: rs[0].data["task"]),
+            ("protocol", lambda rs: rs[0].data["protocol"]),
+            ("scorer", lambda rs: rs[0].data["scorer"]),
+            ("trained on", lambda rs: rs[0].data["trained_on"]),
+            ("states", lambda rs: str(rs[0].data["states"])),
+            ("Spearman", lambda rs: pm(rs[0].data, "spearman", 1.0, 3)),
+            ("gain [mrad]", lambda rs: pm(rs[0].data, "gain_vs_mean", 1e3, 2)),
+            ("gain vs random [mrad]", lambda rs: pm(rs[0].data, "gain_vs_random", 1e3, 2)),
+            ("held-out episodes", lambda rs: num(rs[0].data.get("episode_spearman"), 3)),
+            ("seed spread", lambda rs: num(rs[0].data.get("seed_spread"), 3)),
+            ("bias cosine", lambda rs: num(rs[0].data.get("bias_cosine"), 3)),
+        ],
+        lambda r: (r.data["task"], r.data["protocol"], r.data["scorer"], r.gpu),
+    )
     out += sec_train(found, defaults, base)
     out += sec_simple(
         found,

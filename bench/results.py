@@ -43,6 +43,7 @@ KINDS = {
     "contact_peaks": "contacts and constraint rows per world (bench/contact_peaks.py)",
     "guidance": "guidance, vision and iteration time (bench/guidance.py)",
     "guidance_signal": "does the guidance's pick turn the object (bench/guidance_signal.py)",
+    "signal_ceiling": "how much of the turn robot-trained energies predict (bench/signal_ceiling.py)",
     "kernels": "manipulability kernels (bench/manipulability_kernels.py)",
     "prior_cost": "prior pretraining and encoding cost (bench/prior.py)",
     "prior_pretrain": "prior pretraining runs (train/pretrain.py)",

@@ -34,7 +34,9 @@ import sys
 
 import numpy as np
 import torch
-from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
+from stats import mean_sem  # bench/stats.py
+
+import results as R  # bench/results.py (on sys.path when run as a script)
 
 RUNGS = ("a_m_eq9", "b_m_local", "c_kinematic", "d_actions")
 PROBE_SCORES = ("energy_target", "energy_local", "greedy_m_target", "greedy_m_local", "kinematic", "random")
@@ -209,6 +211,8 @@ def main(argv=None) -> int:
     ap.add_argument("--episode-share", type=float, default=0.2, help="groups held out as unseen episodes")
     ap.add_argument("--b-max", type=float, default=0.1, help="the bias clip (GuidanceConfig.b_max)")
     ap.add_argument("--json", default=None, help="write the figures here")
+    ap.add_argument("--out", default=None,
+                    help="also record them as FOLDER/result.json (kind signal_ceiling)")  # fmt: skip
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     st = load_states(args.states)
@@ -249,7 +253,40 @@ def main(argv=None) -> int:
         from dexmani_warp.atomic import atomic_write_json
 
         atomic_write_json(args.json, res, indent=1)
+    if args.out:
+        record(args, res)
     return 0
+
+
+def record(args, res: dict) -> None:
+    """``args.out``/result.json: one row per scorer (the rungs on held-out objects, the probe's scores)."""
+    import json
+    from pathlib import Path
+
+    probe = Path(args.states[0]).with_name("signal.json")
+    s = json.loads(probe.read_text())["settings"] if probe.exists() else {}
+    base = {"task": s.get("task", "?"), "hand": s.get("hand", "?"), "protocol": s.get("protocol", "?"),
+            "states": res["states"], "objects": res["objects"]}  # fmt: skip
+    rows = []
+    for name, r in res["rungs"].items():
+        o, e = r["object_heldout"], r["episode_heldout"]
+        rows.append({**base, "scorer": name, "trained_on": "robot", **_figs(o),
+                     "episode_spearman": e["spearman"]["mean"], "seed_spread": r["seed_spread"]["spearman"]})
+    for name, o in res["probe"].items():
+        rows.append({**base, "scorer": name, "trained_on": "human" if name.startswith("energy") else "—",
+                     **_figs(o), "bias_cosine": res["bias"][name]["argmin"]["mean"]})  # fmt: skip
+    date, time = R.now()
+    R.write(args.out, {
+        "schema": R.SCHEMA, "kind": "signal_ceiling", "topic": f"the ceiling of the signal on {base['task']}",
+        "date": date, "time": time, "commit": R.git_commit(), "device": R.device_info("cpu"),
+        "versions": R.versions(), "command": ["python bench/signal_ceiling.py " + " ".join(sys.argv[1:])],
+        "settings": {k: v for k, v in vars(args).items() if k not in ("json", "out")}, "figures": rows,
+    })  # fmt: skip
+
+
+def _figs(r: dict) -> dict:
+    return {f"{k}{sfx}": r[k][stat] for k in ("spearman", "gain_vs_mean", "gain_vs_random")
+            for sfx, stat in (("", "mean"), ("_sem", "sem"))}  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -33,10 +33,21 @@ def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
     np.savez(path, **_states())
     mod = load_script("bench/signal_ceiling.py")
     out = tmp_path / "c.json"
-    mod.main([str(path), "--seeds", "1", "--folds", "3", "--epochs", "100", "--json", str(out)])
+    mod.main([str(path), "--seeds", "1", "--folds", "3", "--epochs", "100", "--json", str(out),
+              "--out", str(tmp_path / "rec")])  # fmt: skip
     res = json.loads(out.read_text())
     rungs = res["rungs"]
     assert rungs["d_actions"]["object_heldout"]["spearman"]["mean"] > 0.6  # xi decides the turn
     assert abs(rungs["a_m_eq9"]["object_heldout"]["spearman"]["mean"]) < 0.15  # random directions: nothing
     assert res["probe"]["kinematic"]["spearman"]["mean"] > 0.95
     assert res["bias"]["kinematic"]["argmin"]["mean"] > 0.3 > abs(res["bias"]["random"]["argmin"]["mean"])
+    # the record: one row per scorer, tabulated on the benchmark page
+    import sys
+
+    R = sys.modules["results"]
+    found = R.load_all(tmp_path)
+    (res_path, rec), = found
+    assert rec["kind"] == "signal_ceiling"
+    assert {r["scorer"] for r in rec["figures"]} >= {"d_actions", "random"}
+    page = load_script("bench/report_benchmarks.py").report(found, R.sim_defaults(), tmp_path)
+    assert "The ceiling of the signal" in page and "| d_actions | robot |" in page
