@@ -247,3 +247,52 @@ def test_evaluate_dexmani_run_with_landscape(tmp_path):
         assert p["energy"]["energy"] <= p["zero"]["energy"]
     assert math.isclose(np.linalg.norm(land["axes"]["e1"]), 1.0, rel_tol=1e-5)
     assert abs(np.dot(land["axes"]["e1"], land["axes"]["e2"])) < 1e-5
+
+
+def test_existing_output_is_refused_and_a_killed_evaluation_continues(ppo_run, tmp_path, monkeypatch, capsys):
+    """eval_<tag>.json is replaced only with --overwrite; --out is checked before the checkpoint is read; the
+    finished rollouts of a killed evaluation are kept and the same command continues from them; a CPU run of
+    the full protocol says its estimated time before it starts."""
+    ev = _load("evaluate")
+    base = [str(ppo_run), "--device", "cpu", "--num-envs", "1", "--episodes-per-object", "1"]
+    base += ["--splits", "seen"]
+    base += ["--objects", "cap_00", "--episode-length", "4", "--no-quality", "--tag", "part", "--seeds", "2"]
+    real = ev.rollout
+    calls = []
+
+    def killed_second(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(ev, "rollout", killed_second)
+    with pytest.raises(KeyboardInterrupt):
+        ev.main(base)
+    partial = ppo_run / "eval_part.partial.json"
+    assert json.loads(partial.read_text())["pieces"].keys() == {"mean/seen/1000/0"}
+    assert not (ppo_run / "eval_part.json").exists()
+    calls.clear()
+    monkeypatch.setattr(ev, "rollout", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert ev.main(base) == 0
+    assert len(calls) == 1 and "continuing" in capsys.readouterr().out  # only the seed that was missing
+    rep = json.loads((ppo_run / "eval_part.json").read_text())
+    assert rep["results"]["mean"]["seen"]["episodes_per_seed"] == [1, 1] and not partial.exists()
+    before = (ppo_run / "eval_part.json").read_bytes()
+    with pytest.raises(SystemExit, match=r"eval_part.json: exists .*pass --overwrite to replace it"):
+        ev.main(base)
+    assert (ppo_run / "eval_part.json").read_bytes() == before
+    assert ev.main([*base, "--overwrite"]) == 0
+    # --out below a file: refused before the checkpoint is read
+    assembly = ev.TrainingAssembly
+    monkeypatch.setattr(ev, "TrainingAssembly", lambda *a, **k: pytest.fail("read the checkpoint first"))
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(SystemExit, match="is a file, not a folder"):
+        ev.main([*base, "--out", str(tmp_path / "file" / "e.json")])
+    # the paper's protocol on the CPU: the estimate comes first
+    monkeypatch.setattr(ev, "TrainingAssembly", assembly)
+    monkeypatch.setattr(ev, "rollout", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt()))
+    with pytest.raises(KeyboardInterrupt):
+        ev.main([str(ppo_run), "--device", "cpu", "--tag", "full"])
+    note = capsys.readouterr().out
+    assert "1000 episodes per object x 3 seed(s)" in note and " h at ~" in note and "--seeds 1" in note

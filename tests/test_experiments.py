@@ -69,7 +69,8 @@ def test_print_lists_the_expected_commands(exp, tmp_path, capsys):
         _line(res, "cap_leap_dexmani_zero_s0", "dexmani", dm.replace("energy", "zero")),
         _line(res, "cap_leap_dexmani_shuffled_s0", "dexmani", dm.replace("energy", "shuffled")),
     ]
-    rec = json.loads((res / "runs" / "cap_leap_ppo_s0" / "experiment.json").read_text())
+    assert not res.exists()  # --print writes nothing
+    rec = exp.run_settings(exp.grid_runs("decisive", 1)[0], exp.parse_args(argv))
     assert rec["iterations"] == 63 and rec["env_steps"] == 63 * 16 and rec["budget"] == 1000
     # the default protocol is passed through; --extra goes to every run.py command; --parallel leaves it
     argv = ["table1", *SMALL, "--results", str(tmp_path / "r2"), "--priors", str(pri), "--print"]

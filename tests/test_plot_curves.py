@@ -65,3 +65,28 @@ def test_single_points_have_markers_and_missing_chunks_are_gaps(tmp_path):
     bad.write_text("[{")
     with pytest.raises(SystemExit, match="bad.json: not a readable curve"):
         pc.load_curve(str(bad))
+
+
+def test_a_curve_without_data_says_so_and_writes_nothing(tmp_path, capsys):
+    """A run in which no episode ended (make run's 3 iterations): named, no figure, exit status 1; an
+    existing --out is replaced only with --overwrite."""
+    from dexmani_warp.cli import run_main
+
+    pc = _load()
+    empty = tmp_path / "empty.json"
+    empty.write_text(
+        json.dumps([{"env_steps": 64 * i, "success_rate": None, "mean_angle": None} for i in (1, 2, 3)])
+    )
+    out = tmp_path / "c.png"
+    with pytest.raises(SystemExit, match=r"no episode ended in any chunk \(3 rows\): nothing to plot"):
+        pc.main([str(empty), "--out", str(out)])  # SystemExit(str): the message on stderr, exit status 1
+    assert not out.exists()
+    full = tmp_path / "full.json"
+    full.write_text(json.dumps([{"env_steps": 64, "success_rate": 0.5, "mean_angle": 1.0}]))
+    assert run_main(pc.main, [str(empty), str(full), "--out", str(out)]) == 0  # the empty one named, left out
+    assert "empty.json: no episode ended in any of its 3 chunks" in capsys.readouterr().out
+    before = out.read_bytes()
+    with pytest.raises(SystemExit, match="exists; pass --overwrite"):
+        pc.main([str(full), "--out", str(out)])
+    assert out.read_bytes() == before
+    assert run_main(pc.main, [str(full), "--out", str(out), "--overwrite"]) == 0

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dexmani_warp.atomic import atomic_write_json
+from dexmani_warp.atomic import atomic_write_json, atomic_write_text
 
 GUIDED = ("dexmani", "vta-e")  # residual methods: their guidance mode is part of the run
 
@@ -71,6 +71,8 @@ class EvalConfig:
     landscape_candidates: int = 64  # candidates of the landscape's guidance draw (training: 8)
     landscape_grid: int = 33  # grid points per axis of the projected energy landscape
     progress: bool = True  # tqdm bar
+    # replace an existing eval_<tag>.json (and partial results of other settings); False = refuse it
+    overwrite: bool = False
 
     def __post_init__(self) -> None:
         if self.episodes_per_object < 1:
@@ -565,6 +567,9 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
     cfg = cfg or EvalConfig()
     torch.set_num_threads(min(torch.get_num_threads(), 4))
     ckpt, run_dir = resolve_checkpoint(run_dir_or_ckpt)
+    tag = cfg.resolved_tag
+    out = Path(cfg.out) if cfg.out else run_dir / f"eval_{tag}.json"
+    check_out(out, cfg.overwrite)  # before the checkpoint is read or an env built
     device = cfg.device or ("cuda" if torch.cuda.is_available() else "cpu")
     asm = TrainingAssembly(ckpt, device, cfg.prior)
     env_kw = asm.env_overrides()
@@ -588,10 +593,23 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
         * episode_length
         * sum(-(-E // (worlds[(s, gi)] // len(g))) for s in cfg.splits for gi, g in enumerate(groups[s]))
     )  # control steps at most: the largest world quota x the episode length, per env
+    pieces = [(worlds[(s, gi)], len(g)) for s in cfg.splits for gi, g in enumerate(groups[s])]
+    # env-steps at most (every world of every env stepped to its largest quota)
+    env_steps = len(seeds) * len(modes) * episode_length * sum(w * -(-E // (w // k)) for w, k in pieces)
+    partial = Partial(out, _fingerprint(cfg, ckpt, device, num_envs, episode_length), cfg.overwrite)
+    if device == "cpu":
+        hours = env_steps / CPU_ENV_STEPS_PER_S / 3600
+        if hours > 0.25:
+            print(
+                f"[evaluate] NOTE: {E} episodes per object x {len(seeds)} seed(s) x {len(modes)} policy(ies) "
+                f"on the CPU: up to {env_steps:,} env-steps, about {hours:.1f} h at ~{CPU_ENV_STEPS_PER_S} "
+                f"env-steps/s; each finished rollout is kept in {partial.path} (the same command continues "
+                "there); for a quick look: --episodes-per-object 2 --seeds 1"
+            )
     bar = tqdm(total=total, desc=f"eval {run_dir.name}", unit="step", disable=not cfg.progress)
     results: dict = {}
     counts: dict = {}
-    landscape = None
+    landscape = partial.landscape
     for mode in modes:
         results[mode] = {}
         for split in cfg.splits:
@@ -600,6 +618,11 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
                 eps: list[dict] = []
                 for gi, group in enumerate(groups[split]):
                     env_seed = seed + 7919 * gi
+                    key = f"{mode}/{split}/{seed}/{gi}"
+                    if key in partial.pieces:  # finished by an earlier, interrupted run of these settings
+                        eps += partial.pieces[key]["episodes"]
+                        counts[key] = partial.pieces[key]["counts"]
+                        continue
                     bar.set_postfix_str(f"{mode} {split} seed {seed} objects {gi + 1}/{len(groups[split])}")
                     env = make_env(
                         asm.task, asm.hand, worlds[(split, gi)], device, split=split, objects=tuple(group),
@@ -631,8 +654,8 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
                     if probe is not None:
                         landscape = probe.result
                     eps += ep
-                    key = f"{mode}/{split}/{seed}/{gi}"
                     counts[key] = cnt
+                    partial.add(key, ep, cnt, landscape)
                     del env, step_env
                 per_seed.append(eps)
             results[mode][split] = aggregate(per_seed, objects[split])
@@ -641,9 +664,8 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
                 for k in ("finished_past_quota", "in_progress_at_end")
             }
     bar.close()
-    tag = cfg.resolved_tag
-    out = Path(cfg.out) if cfg.out else run_dir / f"eval_{tag}.json"
     settings = dataclasses.asdict(cfg)
+    settings.pop("overwrite")
     settings.update(
         tag=tag,
         device=device,
@@ -669,8 +691,96 @@ def evaluate_run(run_dir_or_ckpt: str | os.PathLike, cfg: EvalConfig | None = No
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_json(out, _jsonable(report), indent=1)
+    partial.remove()
     report["path"] = str(out)
     return report
+
+
+#: env-steps per second assumed for the CPU estimate: Rotate Object, 38 worlds, 0.35 s per control step on a
+#: 2-core VM shared with training runs (2026-12-22); the estimate only says whether to expect minutes or days
+CPU_ENV_STEPS_PER_S = 100
+
+
+def check_out(out: Path, overwrite: bool) -> None:
+    """The JSON path can be written and holds no earlier evaluation (unless ``overwrite``); SystemExit."""
+    from dexmani_warp.runs import OutputError, check_writable
+
+    if out.is_dir():
+        raise SystemExit(f"[evaluate] --out {out}: is a folder, not a JSON file")
+    if out.exists() and not overwrite:
+        raise SystemExit(
+            f"[evaluate] {out}: exists (an earlier evaluation); pass --overwrite to replace it, or --tag / "
+            "--out for another file"
+        )
+    try:
+        check_writable(out.parent)
+    except OutputError as err:
+        raise SystemExit(f"[evaluate] {err}") from None
+
+
+def _fingerprint(cfg: EvalConfig, ckpt: Path, device: str, num_envs: int, episode_length: int) -> dict:
+    """What decides the rollouts' results: a partial file of another fingerprint is never continued."""
+    d = dataclasses.asdict(cfg)
+    for k in ("progress", "out", "overwrite", "tag"):
+        d.pop(k)
+    d.update(device=device, num_envs=num_envs, episode_length=episode_length, checkpoint=_sha256(str(ckpt)))
+    return _jsonable(d)
+
+
+class Partial:
+    """The finished rollouts of an evaluation, kept beside its JSON (``eval_<tag>.partial.json``, atomic
+    after every rollout) until the JSON is written: a killed evaluation continues where it stopped when the
+    same command runs again. A partial file of other settings or of another checkpoint is refused (one
+    line) unless ``overwrite``, which starts again."""
+
+    def __init__(self, out: Path, fingerprint: dict, overwrite: bool):
+        import json
+
+        self.path = out.with_name(out.stem + ".partial.json")
+        self.fingerprint = fingerprint
+        self.pieces: dict = {}
+        self.landscape = None
+        if not self.path.exists():
+            return
+        try:
+            data = json.loads(self.path.read_text())
+            same = data.get("fingerprint") == fingerprint
+        except (OSError, ValueError) as err:
+            if not overwrite:
+                msg = f"[evaluate] {self.path}: unreadable partial results ({err}); --overwrite starts again"
+                raise SystemExit(msg) from None
+            return
+        if not same:
+            if not overwrite:
+                raise SystemExit(
+                    f"[evaluate] {self.path}: partial results of other settings or another checkpoint; pass "
+                    "--overwrite to start again"
+                )
+            return
+        self.pieces, self.landscape = data["pieces"], data.get("landscape")
+        print(f"[evaluate] continuing {self.path}: {len(self.pieces)} rollout(s) already done")
+
+    def add(self, key: str, episodes: list[dict], counts: dict, landscape) -> None:
+        import json
+
+        self.pieces[key] = {"episodes": episodes, "counts": counts}
+        self.landscape = landscape
+        data = {"format": FORMAT + "/partial", "fingerprint": self.fingerprint, "pieces": self.pieces}
+        data["landscape"] = landscape
+        atomic_write_text(self.path, json.dumps(data, default=_plain))  # NaN kept (read back as NaN)
+
+    def remove(self) -> None:
+        if self.path.exists():
+            self.path.unlink()
+
+
+def _plain(x):
+    """json default: numpy scalars and arrays as Python values."""
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    raise TypeError(f"not JSON-serialisable: {type(x).__name__}")
 
 
 def _has_landscape(asm: TrainingAssembly) -> bool:
@@ -736,6 +846,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--out", default=None, help="JSON path (default: <run folder>/eval_<tag>.json)")
     p.add_argument("--no-quality", action="store_true", help="skip TCI / LDLJ / SPARC")
     p.add_argument("--no-landscape", action="store_true", help="skip the energy landscape (DexMani)")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing eval_<tag>.json (default: refuse it)"
+    )
     return p.parse_args(argv)
 
 
@@ -756,6 +869,7 @@ def config_from_args(a: argparse.Namespace) -> EvalConfig:
             out=a.out,
             quality=not a.no_quality,
             landscape=not a.no_landscape,
+            overwrite=a.overwrite,
         )
     except ValueError as err:
         raise SystemExit(f"[evaluate] {err}") from None

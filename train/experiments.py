@@ -14,8 +14,9 @@ Table 1's runs). Resumable: a run whose ``eval_<tag>.json`` exists is skipped, a
 evaluated, an interrupted one continues with ``--resume`` from its checkpoint; ``experiment.json`` in each
 folder records the settings, and a queue with other settings refuses to touch the folder. ``--print`` lists
 the pending commands one per line (for a SLURM job array or any launcher; re-print after an interruption for
-the resume commands, or hand out ``--only NAME`` lines, which decide by themselves); it writes each listed
-run's ``experiment.json`` too, so later queues check against it.
+the resume commands, or hand out ``--only NAME`` lines, which decide by themselves) and writes nothing: a
+queue records ``experiment.json`` when it starts a run, and a printed run's checkpoint records its settings,
+which ``train/run.py --resume`` holds it to.
 """
 
 from __future__ import annotations
@@ -316,12 +317,12 @@ def main(argv=None) -> int:
         elif p["state"] == "blocked":
             print(f"# blocked: {p['name']}: {p['why']}", file=sys.stderr)
     todo = [p for p in plans if p["commands"]]
-    for p in todo:
-        write_record(p)
-    if a.print:
+    if a.print:  # lists, writes nothing
         for p in todo:
             print(" && ".join(shlex.join(c) for c in p["commands"]))
         return 0
+    for p in todo:
+        write_record(p)
     from tqdm import tqdm
 
     before = {p["name"]: curve_env_steps(p["out"]) for p in todo}

@@ -3,7 +3,9 @@
 python train/plot_curves.py runs/cap_leap_ppo [runs/other ...] --out curves.png
 
 Every curve point is drawn with a marker (a one-row curve is one visible point); a chunk in which no episode
-ended (an empty cell / null: train/run.py records no rate for it) is a gap in the line, not a zero.
+ended (an empty cell / null: train/run.py records no rate for it) is a gap in the line, not a zero. A run
+with no such chunk at all is named and left out; when no run has one, nothing is written and the exit status
+is 1. An existing ``--out`` is replaced only with ``--overwrite``.
 """
 
 from __future__ import annotations
@@ -67,6 +69,11 @@ def run_label(run: str) -> str:
     return stem
 
 
+def _has_data(rows: list[dict]) -> bool:
+    """Some chunk of the curve has a success rate or angle (an episode ended in it)."""
+    return any(not math.isnan(row[k]) for row in rows for k in ("success_rate", "mean_angle"))
+
+
 def plot(runs: list[str], out: str, title: str = ""):
     """Two panels (success rate, mean angle reached [rad]) against env-steps; PNG written atomically.
 
@@ -77,9 +84,18 @@ def plot(runs: list[str], out: str, title: str = ""):
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
+    curves = {r: load_curve(r) for r in runs}
+    empty = [r for r, rows in curves.items() if not _has_data(rows)]
+    if len(empty) == len(runs):
+        rows = sum(len(v) for v in curves.values())
+        raise SystemExit(
+            f"{', '.join(runs)}: no episode ended in any chunk ({rows} rows): nothing to plot, {out} not "
+            "written (train longer, or with a shorter --episode-length)"
+        )
+    for r in empty:
+        print(f"[plot] NOTE: {r}: no episode ended in any of its {len(curves[r])} chunks: no line")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    for r in runs:
-        rows = load_curve(r)
+    for r, rows in curves.items():
         x = [row["env_steps"] for row in rows]
         label = run_label(r)
         kw = dict(label=label, marker="o", ms=3)  # NaN (no episode ended) breaks the line: a gap
@@ -106,8 +122,11 @@ def main(argv=None) -> None:
     p.add_argument("runs", nargs="+", help="run folders (or curve.json / curve.csv files)")
     p.add_argument("--out", default="curves.png")
     p.add_argument("--title", default="")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out (default: refuse it)")
     add_debug_flag(p)
     a = p.parse_args(argv)
+    if os.path.exists(a.out) and not a.overwrite:
+        raise SystemExit(f"--out {a.out}: exists; pass --overwrite to replace it or choose another --out")
     plot(a.runs, a.out, a.title)
 
 

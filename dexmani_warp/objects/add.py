@@ -197,11 +197,18 @@ def _up_vector(opts: AddOptions, path: Path) -> np.ndarray | None:
     return _UP[opts.up]
 
 
-def principal_axis(hull: trimesh.Trimesh, up: np.ndarray) -> np.ndarray:
-    """Unit axis of largest principal inertia of ``hull`` (ties within 5 %: the one nearest ``up``), signed
-    along ``up`` (a cap or knob turns about its axis of symmetry, a lever about the normal of its plane)."""
-    evals, evecs = np.linalg.eigh(hull.moment_inertia)
-    cand = [i for i in range(3) if evals[i] >= 0.95 * evals.max()]
+def principal_axis(hull: trimesh.Trimesh, up: np.ndarray, symmetric: bool = False) -> np.ndarray:
+    """Unit principal axis of ``hull``'s inertia, signed along ``up``: with ``symmetric`` (a cap, which turns
+    about its axis of symmetry) the axis whose moment differs from two equal others (within 5 % of the
+    largest), whether it is the largest (a flat lid) or the smallest (a tall can); otherwise, or without
+    such a pair, the axis of largest inertia (a lever turns about the normal of its plane). Ties within 5 %:
+    the one nearest ``up``."""
+    evals, evecs = np.linalg.eigh(hull.moment_inertia)  # ascending
+    tie = 0.05 * float(evals.max())
+    if symmetric and evals[2] - evals[1] <= tie < evals[1] - evals[0]:
+        cand = [0]  # two equal large moments: the body is tall along the remaining axis
+    else:
+        cand = [i for i in range(3) if evals[i] >= evals.max() - tie]
     i = max(cand, key=lambda k: abs(float(evecs[:, k] @ up)))
     a = evecs[:, i]
     if float(a @ up) < 0 or (abs(float(a @ up)) < 1e-9 and a[np.argmax(np.abs(a))] < 0):
@@ -230,7 +237,7 @@ def body_frame(m: trimesh.Trimesh, hull, opts: AddOptions, path: Path) -> tuple[
                 raise AddError(f"--axis {opts.axis}: need a non-zero direction")
             a = a / np.linalg.norm(a)
         else:
-            a = principal_axis(hull, up)
+            a = principal_axis(hull, up, symmetric=opts.task == "cap")
         R = rotation_to_z(a)
         params["axis_mesh"] = [round(float(x), 6) for x in a]
         origin = None if opts.origin is None else np.asarray(opts.origin, dtype=np.float64)
@@ -250,13 +257,18 @@ def body_frame(m: trimesh.Trimesh, hull, opts: AddOptions, path: Path) -> tuple[
     return out, params
 
 
-def check_reach(opts: AddOptions, path: Path, radius: float, height: float, mu: float) -> str:
-    """A note on the hands that reach the part; AddError naming ``path`` when none of ``opts.hands`` does."""
+def check_reach(
+    opts: AddOptions, path: Path, radius: float, height: float, mu: float, extent: float | None = None
+) -> str:
+    """A note on the hands that reach the part; AddError naming ``path`` when none of ``opts.hands`` does
+    (``extent``: the part's largest extent [m], named in the hint to ``--size``). Says on stderr which hand's
+    workspace it samples (a few seconds each, the first time)."""
     from . import reach
 
     hands = opts.hands or _builtin_hands()
     ok, ranges = [], []
-    for h in hands:
+    for k, h in enumerate(hands):
+        print(f"[add] {path.name}: reach of {h} ({k + 1}/{len(hands)})", file=sys.stderr, flush=True)
         ws = reach.workspace(h)
         if reach.reachable(opts.task, ws, radius, height, mu):
             ok.append(ws.hand)
@@ -265,7 +277,9 @@ def check_reach(opts: AddOptions, path: Path, radius: float, height: float, mu: 
     if ok:
         missed = [h for h in hands if h not in ok]
         return f"in reach of {', '.join(ok)}" + (f"; out of reach of {', '.join(missed)}" if missed else "")
-    hint = " (in mm or cm? pass --size M or --scale S)" if radius > 1.0 or radius < 0.002 else ""
+    units = " in mm or cm?" if radius > 1.0 or radius < 0.002 else ""
+    now = f" (now {extent:.4g} m)" if extent is not None else ""
+    hint = f";{units} pass --size M to scale its largest extent{now} to M metres, or --scale S"
     kind = "faucet handle" if opts.task == "faucet" else f"{opts.task} part"
     raise AddError(
         f"{path}: a {kind} of radius {100 * radius:.2f} cm, height {100 * height:.2f} cm is out of reach of "
@@ -293,7 +307,7 @@ def prepare(path: Path, name: str, opts: AddOptions) -> Prepared:
     radius = float(np.linalg.norm(v[:, :2], axis=1).max())
     height = float(np.ptp(v[:, 2]))
     mu = opts.friction if opts.friction is not None else DEFAULTS[opts.task].mu
-    note = check_reach(opts, path, radius, height, mu)
+    note = check_reach(opts, path, radius, height, mu, extent=float(np.ptp(v, axis=0).max()))
     params.update(source=path.name, sha256=hashlib.sha256(path.read_bytes()).hexdigest()[:16])
     return Prepared(path, name, body, radius, height, params, note)
 
@@ -641,6 +655,16 @@ def options(args: argparse.Namespace) -> AddOptions:
     )  # fmt: skip
 
 
+def frame_note(params: dict) -> str:
+    """How the mesh was put into the body frame: its scale, and the mesh axis it turns about (cap, faucet)
+    or the side it stands on (rotate)."""
+    scale = f"scale {params['scale']:.6g}"
+    if "axis_mesh" in params:
+        axis = " ".join(f"{round(x, 3) + 0.0:.3g}" for x in params["axis_mesh"])  # no "-0"
+        return f"{scale}, axis ({axis}) in the mesh frame (--axis to choose another)"
+    return f"{scale}, up {params.get('up', '+z')} (--up to choose another)"
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     opts = options(args)
@@ -650,9 +674,9 @@ def main(argv=None) -> int:
         raise SystemExit(f"error: {e}") from None
     for e, note in added:
         print(
-            f"{e.task}/{e.split}/{e.name}: radius {100 * e.radius:.2f} cm, height {100 * e.height:.2f} cm, "
-            f"mass {1000 * e.body_mass:.1f} g, {e.params['hulls']} hull(s), {note} -> "
-            f"{Path(opts.root) / e.usd}"
+            f"{e.task}/{e.split}/{e.name}: {frame_note(e.params)}, radius {100 * e.radius:.2f} cm, height "
+            f"{100 * e.height:.2f} cm, mass {1000 * e.body_mass:.1f} g, {e.params['hulls']} hull(s), {note} "
+            f"-> {Path(opts.root) / e.usd}"
         )
     n = len(read_manifest(manifest_path(opts.task, opts.split, opts.root)))
     print(f"{manifest_path(opts.task, opts.split, opts.root)}: {n} object(s)")

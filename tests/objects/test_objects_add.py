@@ -177,3 +177,21 @@ def test_run_trains_and_evaluates_on_an_added_folder(meshes, tmp_path, monkeypat
     ev = json.loads((out / "eval.json").read_text())
     assert set(ev["seen"]["per_object"]) == {"box"} and set(ev["unseen"]["per_object"]) == {"torus"}
     assert 0.0 <= ev["unseen"]["success_rate"] <= 1.0 and ev["unseen"]["episodes"] == 2
+
+
+def test_a_tall_can_stands_on_its_base_and_the_frame_is_printed(meshes, tmp_path, capsys):
+    """A cap taller than wide turns about its axis of symmetry (the smallest moment), not a transverse one;
+    the command prints the axis and scale it chose and, on the stderr, which hand's reach it is checking;
+    an out-of-reach part's error names --size with its current extent."""
+    can = meshes / "tall_can.stl"
+    trimesh.creation.cylinder(radius=0.012, height=0.04, sections=24).export(can)
+    root = tmp_path / "objects"
+    assert run_add(meshes, root, "tall_can.stl", extra=["--task", "cap", "--split", "seen"]) == 0
+    out = capsys.readouterr()
+    (e,) = load_manifest("cap", "seen", root)
+    assert e.height == pytest.approx(0.04, abs=1e-4) and e.radius == pytest.approx(0.012, abs=2e-4)
+    assert "scale 1, axis (0 0 1) in the mesh frame" in out.out
+    assert "[add] tall_can.stl: reach of leap (1/1)" in out.err
+    with pytest.raises(SystemExit) as err:
+        run_add(meshes, root, "box.stl", extra=["--task", "rotate", "--split", "seen", "--name", "big"])
+    assert "pass --size M to scale its largest extent (now 50 m) to M metres" in str(err.value)
