@@ -64,9 +64,19 @@ def test_train_resume_evaluate(tmp_path):
     assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
 
     argv = ["--iterations", "1", "--resume", "--eval-envs", "2", "--eval-episodes", "1", "--eval-seeds", "1"]
-    with pytest.raises(SystemExit, match="trained with protocol=default, this run asks for protocol=paper"):
+    with pytest.raises(
+        SystemExit, match="trained with --protocol default, the command line gives --protocol paper"
+    ):
         run.main(base + argv + ["--protocol", "paper"])
-    assert run.main(base + argv) == 0
+    assert run.main(["--out", out, "--device", "cpu", *argv]) == 0  # every setting from the checkpoint
+    build = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)["infos"]["build"]
+    assert (build["task"], build["sim"], build["seed"], build["episode_length"]) == (
+        "cap",
+        ["collide_every=2"],
+        1,
+        6,
+    )
+    assert build["num_envs"] == 2 and build["preset"] == "cpu"
     curve = json.load(open(os.path.join(out, "curve.json")))
     assert [r["iteration"] for r in curve] == [1, 2, 3]
     assert all(0.0 <= r["phantom_rate"] <= 0.01 for r in curve[2:])  # the default sensor model
@@ -77,8 +87,110 @@ def test_train_resume_evaluate(tmp_path):
     assert 0.0 <= ev["seen"]["success_rate"] <= 1.0
     # the checkpoint belongs to ppo: resuming it as another method is refused before any loading
     prior = _tiny_prior(tmp_path / "p.pt")
-    with pytest.raises(SystemExit, match="was trained with method=ppo"):
+    with pytest.raises(
+        SystemExit, match="was trained with --method ppo, the command line gives --method dexmani"
+    ):
         run.main([*base[:4], "--method", "dexmani", "--prior", prior, *TINY, "--out", out, "--resume"])
+
+
+def _recorded_run(tmp_path) -> tuple[pathlib.Path, dict]:
+    """A run folder whose checkpoint records a BuildCfg with every setting off its default (no weights:
+    ``--resume`` decides before it loads any)."""
+    prior = _tiny_prior(tmp_path / "dexmani.pt")
+    objects = tmp_path / "objects"
+    objects.mkdir()
+    cfg = BuildCfg(
+        task="rotate",
+        hand="leap",
+        method="dexmani",
+        guidance="zero",
+        prior=prior,
+        preset="cpu",
+        num_envs=4,
+        seed=3,
+        encode_every=2,
+        objects_root=str(objects),
+        sim=["collide_every=2"],
+        episode_length=7,
+        protocol="paper",
+        env=["reset.joint_noise=0.1"],
+        run_name="rotate_leap_dexmani-zero",
+    )
+    out = tmp_path / "run"
+    out.mkdir()
+    torch.save({"actor_state_dict": {}, "infos": {"build": cfg.to_dict()}}, out / "checkpoint.pt")
+    return out, cfg.to_dict()
+
+
+DISAGREE = {  # a value of each recorded setting's flag that differs from _recorded_run's
+    "--task": "cap",
+    "--hand": "allegro",
+    "--objects-root": "elsewhere",
+    "--method": "vta-e",
+    "--guidance": "energy",
+    "--prior": "other.pt",
+    "--protocol": "default",
+    "--env": "reset.joint_noise=0.2",
+    "--sim": "collide_every=1",
+    "--num-envs": "8",
+    "--seed": "4",
+    "--preset": "throughput",
+    "--episode-length": "9",
+    "--encode-every": "1",
+}
+
+
+def test_resume_takes_every_setting_from_the_checkpoint(tmp_path):
+    """--resume with no flags rebuilds the recorded run; each recorded flag that disagrees is refused in one
+    line naming the setting and both values; flags that agree are accepted."""
+    from dexmani_warp.dist_info import DistInfo
+
+    run = _load()
+    out, rec = _recorded_run(tmp_path)
+    assert {flag for _, flag in run.RECORDED} == set(DISAGREE)
+    (tmp_path / "other.pt").write_bytes(pathlib.Path(rec["prior"]).read_bytes())
+
+    def plan(*flags):
+        argv = ["--out", str(out), "--resume", "--device", "cpu", *flags]
+        return run.plan_run(run.parse_args(argv), DistInfo.from_env(), run.given_flags(argv))
+
+    p = plan()
+    got = p.cfg.to_dict()
+    for key in ("device", "compile_encoder"):
+        got.pop(key), rec.pop(key)
+    assert got == rec and p.tag == "dexmani-zero"
+    assert (p.args.task, p.args.hand, p.args.num_envs, p.args.sim) == (
+        "rotate",
+        "leap",
+        4,
+        ["collide_every=2"],
+    )
+    for flag, value in DISAGREE.items():
+        with pytest.raises(SystemExit) as e:
+            plan(flag, value)
+        msg = str(e.value)
+        assert "\n" not in msg and msg.startswith("--resume: ") and f"gives {flag} {value}" in msg, msg
+        field = flag[2:].replace("-", "_")
+        before = " ".join(rec[field]) if isinstance(rec[field], list) else str(rec[field])
+        assert f"trained with {flag} {before}" in msg, msg
+    agree = [
+        "--task",
+        "rotate",
+        "--num-envs",
+        "4",
+        "--sim",
+        "collide_every=2",
+        "--objects-root",
+        rec["objects_root"],
+    ]
+    assert plan(*agree).cfg.to_dict()["sim"] == ["collide_every=2"]
+    # a method without guidance: --guidance is refused as such
+    torch.save(
+        {"actor_state_dict": {}, "infos": {"build": BuildCfg(task="cap", method="ppo").to_dict()}},
+        out / "checkpoint.pt",
+    )
+    with pytest.raises(SystemExit, match="trained with --method ppo, which uses no guidance"):
+        plan("--guidance", "zero")
 
 
 def test_dexmani_trains_and_evaluates_through_its_wrapper(tmp_path, monkeypatch):

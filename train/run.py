@@ -50,7 +50,7 @@ RUN_FILES = dict(
 )
 
 
-def parse_args(argv=None) -> argparse.Namespace:
+def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", choices=("cap", "rotate", "faucet"), default="cap")
     p.add_argument("--hand", default="leap", help="leap | allegro | shadow | xhand | path to a hand .usda")
@@ -174,7 +174,11 @@ def parse_args(argv=None) -> argparse.Namespace:
         "also used by the evaluation envs",
     )
     add_debug_flag(p)
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    return _parser().parse_args(argv)
 
 
 def pretrain_command(variant: str) -> str:
@@ -223,33 +227,89 @@ def resolve_method(args: argparse.Namespace) -> tuple[str, str, str | None]:
     )
 
 
-def check_resumable(ckpt: str, method: str, guidance: str, task_settings: dict | None = None) -> dict:
-    """``infos`` of ``ckpt``; SystemExit if it is missing, unreadable, of another method / guidance, or
-    trained with other task settings (``task_settings``: protocol and --env, when the checkpoint has them)."""
+#: the settings a run records (BuildCfg field, its flag): ``--resume`` takes each from the checkpoint, and a
+#: flag given on the command line that disagrees with the checkpoint is refused (the protocol's recorded
+#: settings, ``protocol_settings``, have no flag and always come from the checkpoint)
+RECORDED = (
+    ("task", "--task"),
+    ("hand", "--hand"),
+    ("objects_root", "--objects-root"),
+    ("method", "--method"),
+    ("guidance", "--guidance"),
+    ("prior", "--prior"),
+    ("protocol", "--protocol"),
+    ("env", "--env"),
+    ("sim", "--sim"),
+    ("num_envs", "--num-envs"),
+    ("seed", "--seed"),
+    ("preset", "--preset"),
+    ("episode_length", "--episode-length"),
+    ("encode_every", "--encode-every"),
+)
+PATH_SETTINGS = ("hand", "objects_root", "prior")  # compared as files: two spellings of one path agree
+
+
+def given_flags(argv) -> set[str]:
+    """The destinations of the flags on the command line ``argv`` (what the user chose, not a default)."""
+    import contextlib
+
+    p = _parser()
+    for action in p._actions:
+        action.default = argparse.SUPPRESS
+    with contextlib.redirect_stdout(io.StringIO()):
+        return set(vars(p.parse_args(argv)))
+
+
+def _same_setting(field: str, before, now) -> bool:
+    if field in PATH_SETTINGS and before and now:
+        return os.path.realpath(str(before)) == os.path.realpath(str(now))
+    if isinstance(before, (list, tuple)) or isinstance(now, (list, tuple)):
+        return list(before or []) == list(now or [])
+    return before == now
+
+
+def _fmt_setting(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return " ".join(map(str, value)) if value else "(none)"
+    return "(none)" if value in (None, "") else str(value)
+
+
+def resumed_cfg(ckpt: str, args: argparse.Namespace, given: set[str], **changes) -> BuildCfg:
+    """The BuildCfg recorded in ``ckpt`` (``infos["build"]``), ``changes`` applied (device, compile).
+
+    Every recorded setting (``RECORDED``) comes from the checkpoint; a flag in ``given`` whose value
+    disagrees with it is a one-line SystemExit naming the setting and both values. A ``--prior`` whose
+    recorded file no longer exists replaces it (a moved prior).
+    """
+    from dexmani_warp.rl.build import checkpoint_build_cfg
     from dexmani_warp.rl.runner import read_checkpoint
 
-    if not os.path.exists(ckpt):
-        raise SystemExit(f"--resume: {ckpt} does not exist")
     try:
-        saved = read_checkpoint(ckpt).get("infos") or {}
-    except ValueError as err:
+        infos = read_checkpoint(ckpt).get("infos") or {}
+        saved = checkpoint_build_cfg(ckpt, infos)
+    except (OSError, ValueError) as err:
         raise SystemExit(f"--resume: {err}") from None
-    want = (method, guidance if method in GUIDED else "energy")
-    got = (saved.get("method", "ppo"), saved.get("guidance", "energy"))  # older checkpoints: ppo
-    if got != want:
-        raise SystemExit(
-            f"--resume: {ckpt} was trained with method={got[0]} guidance={got[1]}, "
-            f"this run is method={want[0]} guidance={want[1]}"
-        )
-    build = saved.get("build") or {}
-    for key, now in (task_settings or {}).items():
-        before = build.get(key, "default" if key == "protocol" else [])
-        if "build" in saved and before != now:
+    rec = saved.to_dict()
+    rec["num_envs"] = saved.envs  # None = the preset's: compare worlds, not how they were asked for
+    for field, flag in RECORDED:
+        if field not in given:
+            continue
+        now = getattr(args, field)
+        if field == "prior" and rec["prior"] and not os.path.isfile(rec["prior"]) and now:
+            rec["prior"] = now  # the recorded file moved: the given one stands in (its variant is checked)
+            continue
+        if field == "guidance" and rec["method"] not in GUIDED:
             raise SystemExit(
-                f"--resume: {ckpt} was trained with {key}={before}, this run asks for {key}={now} "
-                "(a run keeps its task settings; start a new --out)"
+                f"--resume: {ckpt} was trained with --method {rec['method']}, which uses no guidance; "
+                f"the command line gives --guidance {now}"
             )
-    return saved
+        if not _same_setting(field, rec[field], now):
+            raise SystemExit(
+                f"--resume: {ckpt} was trained with {flag} {_fmt_setting(rec[field])}, the command line "
+                f"gives {flag} {_fmt_setting(now)} (leave {flag} out to continue with the checkpoint's, or "
+                "start a new --out)"
+            )
+    return BuildCfg.from_dict(rec, **changes)
 
 
 def atomic_write(path: str, data: bytes | str) -> None:
@@ -301,15 +361,21 @@ def hand_label(hand: str) -> str:
     return os.path.splitext(os.path.basename(os.path.normpath(hand)))[0]
 
 
-def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
-    """Method, prior, device, preset and folder of this run (one SystemExit line on inconsistent flags)."""
+def plan_run(args: argparse.Namespace, dist: DistInfo, given: set[str] | frozenset = frozenset()) -> RunPlan:
+    """Method, prior, device, preset and folder of this run (one SystemExit line on inconsistent flags).
+
+    ``given``: the flags on the command line (``given_flags``). With ``--resume`` every recorded setting
+    comes from the checkpoint (``resumed_cfg``) and ``args`` is updated to it.
+    """
     rank = dist.rank
-    method, guidance, prior_path = resolve_method(args) if rank == 0 else _quiet(resolve_method, args)
     device = dist.device(args.device)
-    preset = args.preset or ("cpu" if device == "cpu" else "throughput")
     iterations = args.iterations if args.iterations is not None else (3 if device == "cpu" else 2000)
-    tag = f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
     compiled = args.compile_encoder if args.compile_encoder is not None else device.startswith("cuda")
+    if args.resume:
+        return _plan_resume(args, dist, given, device, iterations, compiled)
+    method, guidance, prior_path = resolve_method(args) if rank == 0 else _quiet(resolve_method, args)
+    preset = args.preset or ("cpu" if device == "cpu" else "throughput")
+    tag = run_tag(method, guidance)
     cfg = BuildCfg(
         task=args.task,
         hand=args.hand,
@@ -338,11 +404,37 @@ def plan_run(args: argparse.Namespace, dist: DistInfo) -> RunPlan:
     return RunPlan(args, dist, cfg, iterations, out, tag)
 
 
+def run_tag(method: str, guidance: str) -> str:
+    """method[-guidance]: the method part of a run's default folder name."""
+    return f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
+
+
+def _plan_resume(args, dist, given, device: str, iterations: int, compiled: bool) -> RunPlan:
+    """The plan of ``--resume``: the folder's checkpoint decides every recorded setting."""
+    if args.out:
+        out = args.out
+    else:  # the folder a run of these flags was given by default
+        method, guidance, _ = resolve_method(args) if dist.rank == 0 else _quiet(resolve_method, args)
+        out = os.path.join("runs", f"{args.task}_{hand_label(args.hand)}_{run_tag(method, guidance)}")
+    try:
+        check_output(out, resume=True, overwrite=args.overwrite, **RUN_FILES)
+    except OutputError as err:
+        raise SystemExit(f"[run] {err}") from None
+    ckpt = os.path.join(out, "checkpoint.pt")
+    cfg = resumed_cfg(ckpt, args, given, device=device, compile_encoder=compiled)
+    for field, _ in RECORDED:  # the checkpoint's settings are what this run trains with (and records)
+        value = getattr(cfg, field)
+        setattr(args, field, list(value) if isinstance(value, list) else value)
+    if cfg.method not in GUIDED:
+        args.guidance = None
+    return RunPlan(args, dist, cfg, iterations, out, run_tag(cfg.method, cfg.guidance))
+
+
 def preflight(plan: RunPlan):
     """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
     file or value: --iterations, --sim, the output folder (refused if it holds a run and neither --resume
-    nor --overwrite is given; writable), the checkpoint to resume (readable, same method), the hand and the
-    object manifests and USD files of every split the run loads, the frozen prior (returned, loaded).
+    nor --overwrite is given; writable; with --resume the checkpoint was read in ``plan_run``), the hand and
+    the object manifests and USD files of every split the run loads, the frozen prior (returned, loaded).
     """
     args, cfg = plan.args, plan.cfg
     if args.iterations is not None and args.iterations < 0:
@@ -353,8 +445,6 @@ def preflight(plan: RunPlan):
             check_writable(plan.out)
         except OutputError as err:
             raise SystemExit(f"[run] {err}") from None
-        if args.resume:
-            check_resumable(plan.ckpt, cfg.method, cfg.guidance, {"protocol": cfg.protocol, "env": cfg.env})
     try:
         cfg.env_overrides()  # parses --sim
     except ValueError as err:
@@ -415,7 +505,12 @@ def check_assets(cfg: BuildCfg, splits: tuple[str, ...]) -> None:
 
 def resume_state(runner, plan: RunPlan) -> tuple[list[dict], int]:
     """(curve so far, next iteration) from ``plan.ckpt``, loaded into ``runner``."""
-    infos = runner.load(plan.ckpt, map_location=plan.cfg.device) or {}
+    try:
+        infos = runner.load(plan.ckpt, map_location=plan.cfg.device) or {}
+    except RuntimeError as err:  # networks of another shape: the checkpoint does not belong to this build
+        first = (str(err).strip().splitlines() or [""])[0]
+        msg = f"[run] --resume: {plan.ckpt}: its networks do not fit {plan.cfg.run_name} ({first})"
+        raise SystemExit(msg) from None
     curve, next_it = infos.get("curve", []), int(infos.get("next_iter", 0))
     runner.current_learning_iteration = next_it
     if plan.main_rank:
@@ -615,7 +710,10 @@ def protocol_evaluation(plan: RunPlan) -> dict | None:
     sys.modules[spec.name] = ev  # dataclasses resolve their module by name
     spec.loader.exec_module(ev)
     policy = {"both": "both", "mean": "mean", "sample": "sample"}[args.eval_policy]
-    cfg = ev.EvalConfig(episodes_per_object=episodes, seeds=args.eval_seeds, policy=policy, device=device)
+    # the run folder was claimed for this run (new, --resume or --overwrite): its evaluation is replaced
+    cfg = ev.EvalConfig(
+        episodes_per_object=episodes, seeds=args.eval_seeds, policy=policy, device=device, overwrite=True
+    )
     report = ev.evaluate_run(plan.out, cfg)
     for line in ev.summary_lines(report):
         print(line)
@@ -651,7 +749,8 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     t_start = time.time()  # --max-minutes counts from here (env build and kernel compile included)
     torch.set_num_threads(1)
-    plan = plan_run(args, DistInfo.from_env())  # torchrun: rank / world size; files from rank 0 only
+    # torchrun: rank / world size; files from rank 0 only
+    plan = plan_run(args, DistInfo.from_env(), given_flags(argv))
     prior = preflight(plan)
     rank, cfg = plan.dist.rank, plan.cfg
     claim = claim_output(
