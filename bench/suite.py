@@ -659,7 +659,7 @@ def steps_of(preset: str, a) -> list[Step]:
 
         def signal_step(name: str, topic: str, source: list[str]) -> Step:
             files = {"signal.json": "the probe's figures (mean, sem, n)",
-                     "states.npz": "the used states' arrays (bench/signal_ceiling.py reads them)"}  # fmt: skip
+                     "states.npz": "the used states (bench/signal_ceiling.py reads them)"}  # fmt: skip
             return Step(name, "guidance_signal", topic, [*probe, *source], parse_signal, files=files)
 
         out = [signal_step("checkpoint", f"the guidance's signal on the states of {a.checkpoint}",
