@@ -19,6 +19,36 @@ from collections.abc import Callable, Sequence
 DEBUG_FLAG = "--debug"
 
 
+def add_verbose_flag(parser: argparse.ArgumentParser) -> None:
+    """Declare ``--verbose``: the start-up lines ``quiet_startup`` keeps off by default."""
+    parser.add_argument(
+        "--verbose",
+        action="store_true",
+        help="show Warp's start-up and kernel-cache lines, its CUDA-driver warning and the networks rsl_rl "
+        "prints",
+    )
+
+
+def quiet_startup(verbose: bool = False) -> None:
+    """Start Warp quietly unless ``verbose``: its greeting and kernel-cache ("Module ... load") lines are
+    INFO logs (the level is raised to WARNING) and its "could not find the CUDA driver" warning comes from C
+    during ``wp.init`` (stderr is muted for that call only). Call it first in a command's ``main``."""
+    import warp as wp
+
+    if verbose:
+        return
+    wp.config.log_level = max(wp.config.log_level, wp.LOG_WARNING)
+    sys.stderr.flush()
+    saved, null = os.dup(2), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        wp.init()
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def add_debug_flag(parser: argparse.ArgumentParser) -> None:
     """Declare ``--debug`` so that ``--help`` lists it (``run_main`` reads and removes it)."""
     parser.add_argument(DEBUG_FLAG, action="store_true", help="show the full traceback of an error")

@@ -75,3 +75,24 @@ def test_every_command_reports_errors_through_run_main():
                     if "run_main(main" not in ast.unparse(node) and str(f.relative_to(root)) not in PENDING:
                         missing.append(str(f.relative_to(root)))
     assert not missing, f"commands without one-line errors (dexmani_warp.cli.run_main): {missing}"
+
+
+def test_start_up_is_quiet_unless_verbose(tmp_path):
+    """Warp's greeting, its kernel-cache lines and its C-level CUDA-driver warning stay off by default."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "k.py"  # Warp reads a kernel's source from its file
+    script.write_text(
+        "import sys\nfrom dexmani_warp.cli import quiet_startup\nquiet_startup(sys.argv[1] == 'v')\n"
+        "import warp as wp\n\n\n@wp.kernel\ndef k(a: wp.array(dtype=float)):\n    a[wp.tid()] = 1.0\n\n\n"
+        "wp.launch(k, dim=2, inputs=[wp.zeros(2, dtype=float, device='cpu')], device='cpu')\nprint('done')\n"
+    )
+    for mode in ("q", "v"):
+        r = subprocess.run([sys.executable, str(script), mode], capture_output=True, text=True, timeout=300)
+        text = r.stdout + r.stderr
+        assert r.returncode == 0 and "done" in r.stdout, text
+        if mode == "q":
+            assert "Warp" not in text and "Module" not in text, text
+        else:
+            assert "Warp " in text and "initialized" in text, text

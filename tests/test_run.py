@@ -43,13 +43,19 @@ def _single_process(monkeypatch):
         monkeypatch.delenv(k, raising=False)
 
 
-def test_train_resume_evaluate(tmp_path):
+def test_train_resume_evaluate(tmp_path, capsys):
     run = _load()
     out = str(tmp_path / "run")
     base = ["--task", "cap", "--hand", "leap", "--method", "ppo", *TINY, "--out", out, "--seed", "1"]
     with pytest.raises(SystemExit, match="SimCfg.collide_every"):
         run.main(base + ["--iterations", "1", "--sim", "collide_every=0"])
+    capsys.readouterr()
     assert run.main(base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2"]) == 0
+    # two chunks: one TensorBoard file; rsl_rl's printout counts the run's iterations and steps (as the bar)
+    printed = capsys.readouterr().out
+    assert len(list(pathlib.Path(out).glob("events.out.tfevents*"))) == 1
+    assert "Learning iteration 0/2" in printed and "Total steps: 32" in printed
+    assert "Actor Model" not in printed and "Storing git diff" not in printed  # behind --verbose
     curve = json.load(open(os.path.join(out, "curve.json")))
     assert [r["iteration"] for r in curve] == [1, 2]
     assert curve[-1]["env_steps"] == 2 * 2 * 8  # iterations x envs x steps per env (cpu preset)
@@ -69,6 +75,8 @@ def test_train_resume_evaluate(tmp_path):
     ):
         run.main(base + argv + ["--protocol", "paper"])
     assert run.main(["--out", out, "--device", "cpu", *argv]) == 0  # every setting from the checkpoint
+    printed = capsys.readouterr().out
+    assert "Learning iteration 2/3" in printed and "Total steps: 48" in printed  # continued, not restarted
     build = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)["infos"]["build"]
     assert (build["task"], build["sim"], build["seed"], build["episode_length"]) == (
         "cap",

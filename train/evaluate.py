@@ -849,6 +849,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--overwrite", action="store_true", help="replace an existing eval_<tag>.json (default: refuse it)"
     )
+    from dexmani_warp.cli import add_verbose_flag
+
+    add_verbose_flag(p)
     return p.parse_args(argv)
 
 
@@ -904,6 +907,9 @@ def main(argv=None) -> int:
     global _COMMAND
     _COMMAND = ["train/evaluate.py", *(sys.argv[1:] if argv is None else argv)]
     a = parse_args(argv)
+    from dexmani_warp.cli import quiet_startup
+
+    quiet_startup(a.verbose)
     rep = evaluate_run(a.run, config_from_args(a))
     for line in summary_lines(rep):
         print(line)

@@ -37,7 +37,7 @@ from pathlib import Path
 import torch
 
 from dexmani_warp.atomic import atomic_write_bytes
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, Built, build, make_task_env, wrap_eval_env
 from dexmani_warp.runs import OutputError, check_output, check_writable, claim_output
@@ -173,6 +173,7 @@ def _parser() -> argparse.ArgumentParser:
         help="physics overrides (tasks.cfg.SimCfg fields), e.g. --sim collide_every=2 dt=1/120; "
         "also used by the evaluation envs",
     )
+    add_verbose_flag(p)
     add_debug_flag(p)
     return p
 
@@ -317,7 +318,7 @@ def atomic_write(path: str, data: bytes | str) -> None:
     atomic_write_bytes(path, data.encode() if isinstance(data, str) else data)
 
 
-def make_runner_class():
+def make_runner_class(verbose: bool = False):
     from dexmani_warp.rl.runner import DexOnPolicyRunner
 
     class Runner(DexOnPolicyRunner):
@@ -328,6 +329,7 @@ def make_runner_class():
         """
 
         save_now = False
+        quiet_init = not verbose
 
         def save(self, path: str, infos: dict | None = None) -> None:
             if self.save_now:
@@ -586,6 +588,8 @@ def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start:
     first_chunk = min(chunk, 5) if args.max_minutes is not None else chunk  # a quick first timing estimate
     t0, start_it, end_it = time.time(), next_it, next_it + plan.iterations
     bar = tqdm(total=plan.iterations, desc="train", unit="it", disable=not plan.main_rank)
+    # rsl_rl's printout counts this command's iterations and every env-step of the run, as the bar does
+    runner.set_span(start_it, end_it, curve[-1]["env_steps"] if curve else 0)
     first = not args.resume
     while next_it < end_it:
         n = min(first_chunk if next_it == start_it else chunk, end_it - next_it)
@@ -614,6 +618,7 @@ def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start:
         if plan.main_rank:
             save_chunk(plan, runner, curve, next_it)
     bar.close()
+    runner.close_logging()  # the run's one TensorBoard file, opened by the first chunk
     return curve
 
 
@@ -747,6 +752,7 @@ def _from_rank0(n: int, device: str, distributed: bool) -> int:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    quiet_startup(args.verbose)
     t_start = time.time()  # --max-minutes counts from here (env build and kernel compile included)
     torch.set_num_threads(1)
     # torchrun: rank / world size; files from rank 0 only
@@ -767,7 +773,8 @@ def main(argv=None) -> int:
             torch.manual_seed(args.seed + rank)
             env = make_task_env(cfg, seed=args.seed + rank)
             log_dir = plan.out if plan.main_rank else None
-            built = build(cfg, env=env, prior=prior, log_dir=log_dir, runner_cls=make_runner_class())
+            runner_cls = make_runner_class(args.verbose)
+            built = build(cfg, env=env, prior=prior, log_dir=log_dir, runner_cls=runner_cls)
             curve, next_it = resume_state(built.runner, plan) if args.resume else ([], 0)
             train(plan, built, curve, next_it, t_start)
             if plan.dist.is_distributed:

@@ -5,6 +5,12 @@
   per step. :class:`SyncFreeLogger` sums finished episodes on the device and reads them once per iteration.
 - **Atomic checkpoints**: ``save`` writes a temp file then ``os.replace``, so an interrupted run never leaves
   a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
+- **One TensorBoard file and one count for a run learned in chunks**: rsl_rl opens a new writer (a new
+  event file, and a new git-diff dump) at every ``learn`` call and counts its iterations, ETA and total steps
+  per call. Here the writer is opened once and kept until :meth:`DexOnPolicyRunner.close_logging`, and
+  :meth:`DexOnPolicyRunner.set_span` gives the printout the whole run's iterations and env-steps.
+- **Quiet construction**: rsl_rl prints both networks when it builds them; ``quiet_init`` (default True)
+  keeps that off stdout (``train/run.py --verbose`` shows it).
 - **Multi-process training on any backend**: rsl_rl's own multi-GPU path (``WORLD_SIZE``/``RANK``/
   ``LOCAL_RANK`` from ``torchrun``; parameters broadcast, gradients all-reduced, logs and checkpoints on
   rank 0) hard-codes NCCL and ``cuda:LOCAL_RANK``. Here the backend follows the device — NCCL on CUDA,
@@ -26,6 +32,14 @@ from dexmani_warp.atomic import atomic_write_torch
 from dexmani_warp.dist_info import DistInfo
 
 __all__ = ["DexOnPolicyRunner", "DistInfo", "SyncFreeLogger", "latest_checkpoint", "read_checkpoint"]
+
+
+def _stdout_unless(show: bool):
+    """A context that drops stdout unless ``show``."""
+    import contextlib
+    import io
+
+    return contextlib.nullcontext() if show else contextlib.redirect_stdout(io.StringIO())
 
 
 class SyncFreeLogger(Logger):
@@ -70,8 +84,25 @@ class SyncFreeLogger(Logger):
             self.rewbuffer.append(ret / n)
             self.lenbuffer.append(length / n)
 
+    def init_logging_writer(self) -> None:
+        """rsl_rl's writer and code-state dump, once: a later call (the next chunk) keeps the open writer."""
+        if getattr(self, "_writer_open", False):
+            return
+        self._writer_open = True
+        with _stdout_unless(getattr(self, "verbose", False)):  # "Storing git diff ..."
+            super().init_logging_writer()
+
+    def close_writer(self) -> None:
+        """Flush and close the writer that ``init_logging_writer`` opened (the run's end)."""
+        if self.writer is not None and hasattr(self.writer, "close"):
+            self.writer.close()
+        self._writer_open = False
+
     def log(self, *args, **kwargs) -> None:
         self.flush_episode_sums()
+        span = getattr(self, "span", None)
+        if span is not None:  # the whole run's first and end iteration, not the chunk's
+            kwargs["start_it"], kwargs["total_it"] = span
         super().log(*args, **kwargs)
         if self.writer is not None and not self.rewbuffer:
             print("no episode ended in this iteration: mean reward and episode length are missing")
@@ -80,9 +111,23 @@ class SyncFreeLogger(Logger):
 class DexOnPolicyRunner(OnPolicyRunner):
     """OnPolicyRunner with a sync-free logger, atomic ``save`` and a device-matched process-group backend."""
 
+    quiet_init = True  # rsl_rl's print of the actor and critic networks off stdout
+
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
-        super().__init__(env, train_cfg, log_dir=log_dir, device=device)
-        self.logger.__class__ = SyncFreeLogger  # same object; its one extra attribute is made lazily
+        with _stdout_unless(not self.quiet_init):
+            super().__init__(env, train_cfg, log_dir=log_dir, device=device)
+        self.logger.__class__ = SyncFreeLogger  # same object; its extra attributes are made lazily
+        self.logger.verbose = not self.quiet_init
+
+    def set_span(self, start_it: int, end_it: int, env_steps: int) -> None:
+        """The printout's iteration count and ETA run over ``[start_it, end_it)`` (all the chunks of this
+        command) and its total steps continue from ``env_steps`` (all ranks; a resumed run's so far)."""
+        self.logger.span = (start_it, end_it)
+        self.logger.tot_timesteps = env_steps
+
+    def close_logging(self) -> None:
+        """Close the run's TensorBoard writer (after its last chunk)."""
+        self.logger.close_writer()
 
     def _configure_multi_gpu(self) -> None:
         info = DistInfo.from_env()
