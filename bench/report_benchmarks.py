@@ -179,7 +179,7 @@ a default changed still says what it ran with. A table shows the latest figure p
 Reproduce on any CUDA machine with the project installed (`docs/tasks.md`, "Benchmarks"):
 
 ```bash
-python bench/suite.py throughput          # LEAP + cap at 8192 worlds on the defaults (a few minutes)
+python bench/suite.py throughput          # LEAP + cap at 8192 worlds: defaults, resets every step, paper
 python bench/suite.py all                 # throughput, grid, accuracy, profile, train
 python bench/report_benchmarks.py         # this page and the README's status table
 ```

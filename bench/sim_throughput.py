@@ -31,7 +31,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 
 import torch
 
@@ -52,12 +52,9 @@ def measure(
     """
     import warp as wp
     from dexmani_warp.tasks import make_env
-    from dexmani_warp.tasks.cfg import sim_cfg_from_strings, task_overrides
+    from dexmani_warp.tasks.cfg import task_overrides
 
-    kw = task_overrides((), protocol)  # a protocol may set SimCfg fields too: --sim goes on top of them
-    over = sim_cfg_from_strings(sim)
-    named = {x.partition("=")[0].strip() for x in sim}
-    kw["sim"] = over if "sim" not in kw else replace(kw["sim"], **{f: getattr(over, f) for f in named})
+    kw = task_overrides((), protocol, sim=list(sim))  # the protocol's sim.* settings, then --sim
     t0 = time.perf_counter()
     env = make_env(task, hand, n, device, **kw)
     build = time.perf_counter() - t0

@@ -153,3 +153,16 @@ def test_committed_benchmarks_page_and_readme_are_up_to_date(capsys):
     for path, result in R.load_all(ROOT / "results"):
         for name in result.get("files", {}):
             assert (path / name).is_file(), f"{path}/result.json lists {name}, which is not there"
+
+
+def test_throughput_rows_of_another_protocol_are_their_own_setting(tmp_path):
+    """A paper-protocol or staggered-episode throughput row never stands in for the defaults' figure."""
+    root = tmp_path / "results"
+    R.write(root / "2026-01-01_h100_a", _result("sim_throughput", "2026-01-01", [_tp(200_000)]))
+    paper = {**_tp(150_000), "protocol": "paper", "random_episode_length": True}
+    R.write(root / "2026-01-02_h100_b", _result("sim_throughput", "2026-01-02", [paper]))
+    rows = REPORT.rows_of(R.load_all(root), "sim_throughput", R.sim_defaults())
+    assert sorted(r.settings for r in rows) == ["defaults", "protocol=paper random episode length"]
+    page = REPORT.report(R.load_all(root), R.sim_defaults(), root)
+    assert "| leap | cap | 8192 | defaults | 200,000 |" in page
+    assert "`protocol=paper random episode length`" in page
