@@ -14,7 +14,8 @@ a name already there is an error unless ``--replace``.
   ``stable``: trimesh's most probable resting pose). Rotate Object puts the object with its bounding-box
   centre over the body origin, resting on the table. For Unscrew Cap and Turn Faucet the mesh is the moving
   part (cap, handle) on the task's generated base (bottle, riser); it turns about ``--axis`` (mesh frame,
-  pointing away from the base; default: its principal axis of largest inertia, signed along ``--up``) through
+  pointing away from the base; default: a principal axis of inertia signed along ``--up``, for a cap its axis
+  of symmetry, else the axis of largest inertia; printed with the scale) through
   ``--origin`` (a point on the axis, mesh units; default: the bounding-box centre across the axis), and sits
   on the base with its lowest point along the axis.
 - Colliders: a convex mesh is one hull; any other is split by coacd into at most ``--max-hulls`` convex
