@@ -41,6 +41,7 @@ import results as R  # bench/results.py (on sys.path when run as a script)
 RUNGS = ("a_m_eq9", "b_m_local", "c_kinematic", "d_actions")
 PROBE_SCORES = ("energy_target", "energy_local", "greedy_m_target", "greedy_m_local", "kinematic", "random")
 PROBE_SCORES += ("realized_contacts",)
+HIDDEN = 64  # units per hidden layer of a rung's energy: ~10^3 states x 9 candidates train it in seconds
 
 
 def load_states(paths: list[str]) -> dict[str, np.ndarray]:
@@ -113,8 +114,9 @@ def train_energy(x: np.ndarray, dtheta: np.ndarray, valid: np.ndarray, seed: int
     std = np.array([dtheta[s, valid[s]].std() for s in np.flatnonzero(~val)])
     T = float(np.median(std[std > 0])) if (std > 0).any() else 1.0
     target = torch.softmax(torch.where(V, Y / T, -torch.inf), -1)
-    net = torch.nn.Sequential(torch.nn.Linear(X.shape[-1], 128), torch.nn.ELU(), torch.nn.Linear(128, 128),
-                              torch.nn.ELU(), torch.nn.Linear(128, 1))  # fmt: skip
+    h = HIDDEN
+    net = torch.nn.Sequential(torch.nn.Linear(X.shape[-1], h), torch.nn.ELU(), torch.nn.Linear(h, h),
+                              torch.nn.ELU(), torch.nn.Linear(h, 1))  # fmt: skip
     net.mu, net.sd = mu, sd
     opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-4)
     tr = torch.as_tensor(~val)
@@ -207,7 +209,7 @@ def main(argv=None) -> int:
     ap.add_argument("states", nargs="+", help="states.npz files of bench/guidance_signal.py --states-out")
     ap.add_argument("--seeds", type=int, default=3, help="training seeds per rung (3)")
     ap.add_argument("--folds", type=int, default=5, help="folds over the objects (5; at most the objects)")
-    ap.add_argument("--epochs", type=int, default=300, help="full-batch epochs per model (300)")
+    ap.add_argument("--epochs", type=int, default=200, help="full-batch epochs per model (200)")
     ap.add_argument("--episode-share", type=float, default=0.2, help="groups held out as unseen episodes")
     ap.add_argument("--b-max", type=float, default=0.1, help="the bias clip (GuidanceConfig.b_max)")
     ap.add_argument("--json", default=None, help="write the figures here")
