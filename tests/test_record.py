@@ -71,6 +71,12 @@ def test_mp4_from_a_run_folder(record, checkpoint, capsys):
     assert frames[0].shape == (64, 128, 3)  # two 64 px tiles side by side
     assert "6 frames at 20 fps" in capsys.readouterr().out
     assert frames[3].astype(float).std() > 20  # an image, not a blank frame
+    # the video is replaced only with --overwrite, and refused before any env is built
+    before = (checkpoint / "rollout.mp4").read_bytes()
+    with pytest.raises(SystemExit, match=r"rollout.mp4: exists; pass --overwrite"):
+        record.main(argv)
+    assert (checkpoint / "rollout.mp4").read_bytes() == before
+    assert record.main([*argv, "--overwrite"]) == 0
 
 
 def test_viewer_camera_sees_the_moving_part_hand_and_base(record):
@@ -137,6 +143,9 @@ def test_bad_targets_and_formats(record, checkpoint, tmp_path):
     with pytest.raises(SystemExit, match=r"--out .*x\.png: expected one of \.mp4"):
         record.main([str(checkpoint), "--out", str(tmp_path / "x.png"), "--device", "cpu"])
     assert not (tmp_path / "x.png").exists()
+    (tmp_path / "file").write_text("x")  # --out below a file: refused before the rollout
+    with pytest.raises(SystemExit, match="is a file, not a folder"):
+        record.main([str(checkpoint), "--out", str(tmp_path / "file" / "v.mp4"), "--device", "cpu"])
 
 
 def test_hand_label_is_the_file_stem(run):

@@ -116,6 +116,13 @@ def test_export_errors_are_one_line_and_name_the_file(runs, tmp_path, capsys):
     assert (
         export.main([str(bad), "--out", str(tmp_path / "x"), "--prior", str(runs["prior"]), "--no-onnx"]) == 0
     )
+    # an earlier export is replaced only with --overwrite
+    before = (tmp_path / "x" / "policy.pt").read_bytes()
+    again = [str(bad), "--out", str(tmp_path / "x"), "--prior", str(runs["prior"]), "--no-onnx"]
+    with pytest.raises(SystemExit, match=r"earlier export \(export.json, policy.pt\); pass --overwrite"):
+        export.main(again)
+    assert (tmp_path / "x" / "policy.pt").read_bytes() == before
+    assert export.main([*again, "--overwrite"]) == 0
     raw["infos"] = None  # an rsl_rl checkpoint saved by hand: nothing says how to rebuild it
     torch.save(raw, bad)
     assert run_main(export.main, [str(bad), "--out", str(tmp_path / "y")]) == 1

@@ -20,8 +20,10 @@ import sys
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 from dexmani_warp.runs import OutputError, check_writable
+
+EXPORT_FILES = ("policy.pt", "policy.onnx", "export.json")  # what an export writes into --out
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -32,6 +34,10 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--prior", default=None, help="frozen prior .pt (default: the path recorded in the checkpoint)"
     )
     p.add_argument("--no-onnx", action="store_true", help="TorchScript only")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an earlier export in --out (default: refuse it)"
+    )
+    add_verbose_flag(p)
     add_debug_flag(p)
     return p.parse_args(argv)
 
@@ -72,6 +78,7 @@ def export_checkpoint(checkpoint: str, out: str, *, prior: str | None = None, on
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    quiet_startup(args.verbose)
     torch.set_num_threads(1)
     ckpt = args.checkpoint
     if os.path.isdir(ckpt):
@@ -83,6 +90,12 @@ def main(argv=None) -> int:
         check_writable(args.out)
     except OutputError as err:
         raise SystemExit(f"--out: {err}") from None
+    earlier = sorted(f for f in EXPORT_FILES if os.path.exists(os.path.join(args.out, f)))
+    if earlier and not args.overwrite:
+        raise SystemExit(
+            f"--out {args.out}: holds an earlier export ({', '.join(earlier)}); pass --overwrite to replace "
+            "it or choose another --out"
+        )
     os.makedirs(args.out, exist_ok=True)
     meta = export_checkpoint(ckpt, args.out, prior=args.prior, onnx=not args.no_onnx)
     layout = ", ".join(f"{g}[{n}]" for g, n in meta["inputs"]["obs"])

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 
 VIDEO_EXT = {".mp4": "mp4v", ".avi": "MJPG", ".webm": "VP90"}  # opencv fourcc per container
 FORMATS = (*VIDEO_EXT, ".gif")
@@ -237,6 +237,20 @@ def checkpoint_path(target: str) -> Path:
     return ck
 
 
+def check_out(out: Path, overwrite: bool) -> None:
+    """Before any env is built: ``out`` is not an earlier video (unless ``overwrite``) and can be written."""
+    from dexmani_warp.runs import OutputError, check_writable
+
+    if out.is_dir():
+        raise SystemExit(f"--out {out}: is a folder, not a video file")
+    if out.exists() and not overwrite:
+        raise SystemExit(f"--out {out}: exists; pass --overwrite to replace it or choose another --out")
+    try:
+        check_writable(out.parent)
+    except OutputError as err:
+        raise SystemExit(f"--out: {err}") from None
+
+
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument(
@@ -257,12 +271,15 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=1000, help="env seed (default 1000, as run.py's evaluation)")
     p.add_argument("--objects-root", default=None, help="objects folder (default: the run's)")
     p.add_argument("--prior", default=None, help="frozen prior .pt (default: the one the checkpoint names)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing video (default: refuse it)")
+    add_verbose_flag(p)
     add_debug_flag(p)
     return p.parse_args(argv)
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    quiet_startup(args.verbose)
     torch.set_num_threads(1)
     if args.worlds < 1 or args.size < 16 or args.every < 1:
         raise SystemExit(f"--worlds {args.worlds} >= 1, --size {args.size} >= 16, --every {args.every} >= 1")
@@ -270,6 +287,7 @@ def main(argv=None) -> int:
     out = Path(args.out) if args.out else ck.parent / "rollout.mp4"
     if out.suffix.lower() not in FORMATS:
         raise SystemExit(f"--out {out}: expected one of {', '.join(FORMATS)}")
+    check_out(out, args.overwrite)
     from dexmani_warp.rl.build import build_from_checkpoint
 
     device = args.device or ("cuda" if torch.cuda.is_available() else "cpu")
