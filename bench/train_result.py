@@ -74,6 +74,19 @@ def load_run(run: Path) -> dict:
     return infos
 
 
+def sim_of(build: dict) -> dict:
+    """The complete SimCfg (a dict) the run's env used: the protocol's recorded ``sim.*`` entries, --env and
+    --sim applied (rl/build.py ``BuildCfg.env_overrides``)."""
+    import dataclasses
+
+    from dexmani_warp.tasks.cfg import SimCfg
+
+    from dexmani_warp.rl.build import BuildCfg
+
+    sim = BuildCfg.from_dict(build).env_overrides().get("sim") or SimCfg()
+    return dataclasses.asdict(sim)
+
+
 def row_of(infos: dict, run: Path) -> dict:
     """The result row: method, task, hand, envs, protocol, the curve's last chunk, the quick evaluation."""
     build, curve = infos["build"], infos["curve"]
@@ -91,7 +104,9 @@ def row_of(infos: dict, run: Path) -> dict:
         "env": list(build.get("env") or []),
         "seed": build.get("seed"),
         "sim": sim,
-        "sim_resolved": R.sim_resolved(sim),
+        "sim_resolved": sim_of(build),
+        # the protocol's entries as the run recorded them (its env is built from these)
+        "protocol_settings": build.get("protocol_settings"),
         **R.train_figures(curve),
     }
     if (run / "eval.json").exists():
