@@ -651,6 +651,7 @@ def steps_of(preset: str, a) -> list[Step]:
         ]
     if preset == "signal":
         size = ["--groups", "2", "--rounds", "1", "--warmup", "4"] if tiny else ["--groups", str(a.states)]
+        size += [] if tiny else ["--rounds", str(a.rounds)]
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
         probe += ["--states-out", "{folder}/states.npz"]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
@@ -798,6 +799,7 @@ def main(argv=None) -> int:
     sig.add_argument("--states", type=int, default=120,
                      help="states per round of each probe (groups of 9 replicas; --tiny: 2)")  # fmt: skip
     sig.add_argument("--action-std", type=float, default=0.8, help="std of the random actions")
+    sig.add_argument("--rounds", type=int, default=12, help="rounds at most per probe (until 1000 states)")
     a = p.parse_args(argv)
     import torch
 
