@@ -181,6 +181,7 @@ def probe(args) -> tuple[dict, dict]:
             return (args.action_std * torch.randn(N, A, device=device, generator=gen)).clamp(-1, 1)
         return policy(env.get_observations()).clamp(-1, 1)
 
+    t_start = time.time()
     for _ in range(args.warmup):
         env.step(act())
     rows = {f: [] for f in FIGURES}
@@ -260,7 +261,7 @@ def probe(args) -> tuple[dict, dict]:
             for k, v in arrays.items():
                 keep.setdefault(k, []).append(v[kept].cpu().numpy())
         rounds = r + 1
-        if len(rows["spread"]) >= args.min_states:
+        if len(rows["spread"]) >= args.min_states or time.time() - t_start > 60.0 * args.max_minutes:
             break
         for _ in range(args.gap):
             env.step(act())
@@ -296,6 +297,8 @@ def main(argv=None) -> int:
     ap.add_argument("--groups", type=int, default=120, help="states per round (groups of 9 replicas)")
     ap.add_argument("--rounds", type=int, default=12, help="rounds at most")
     ap.add_argument("--min-states", type=int, default=1000, help="stop once this many states were used")
+    ap.add_argument("--max-minutes", type=float, default=float("inf"),
+                    help="start no round after this many minutes (figures of the rounds done)")  # fmt: skip
     ap.add_argument("--warmup", type=int, default=40, help="control steps before the first round")
     ap.add_argument("--gap", type=int, default=10, help="policy control steps between rounds")
     ap.add_argument("--k-steps", type=int, default=1, help="control steps each candidate is held")

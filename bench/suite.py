@@ -652,6 +652,7 @@ def steps_of(preset: str, a) -> list[Step]:
     if preset == "signal":
         size = ["--groups", "2", "--rounds", "1", "--warmup", "4"] if tiny else ["--groups", str(a.states)]
         size += [] if tiny else ["--rounds", str(a.rounds), "--gap", str(a.gap)]
+        size += ["--max-minutes", str(a.probe_minutes)] if a.probe_minutes else []
         probe = ["bench/guidance_signal.py", *size, "--json", "{folder}/signal.json", *dev]
         probe += ["--states-out", "{folder}/states.npz"]
         probe += ["--tactile-model", a.tactile_model] + (["--prior", a.prior] if a.prior else [])
@@ -801,6 +802,7 @@ def main(argv=None) -> int:
     sig.add_argument("--action-std", type=float, default=0.8, help="std of the random actions")
     sig.add_argument("--rounds", type=int, default=12, help="rounds at most per probe (until 1000 states)")
     sig.add_argument("--gap", type=int, default=10, help="policy control steps between a probe's rounds")
+    sig.add_argument("--probe-minutes", type=float, default=None, help="a probe starts no round after this")
     a = p.parse_args(argv)
     import torch
 
