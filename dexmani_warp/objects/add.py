@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 
 from . import caps, faucets
 from . import shapes as S
@@ -640,6 +640,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     ap.add_argument("--max-hulls", type=int, default=8, help="coacd pieces at most (default 8)")
     ap.add_argument("--threshold", type=float, default=0.04, help="coacd concavity threshold (default 0.04)")
+    add_verbose_flag(ap)
     add_debug_flag(ap)
     return ap.parse_args(argv)  # fmt: skip
 
@@ -668,6 +669,7 @@ def frame_note(params: dict) -> str:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    quiet_startup(args.verbose)
     opts = options(args)
     try:
         added = add_objects(args.meshes, opts)

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 
 PALM_CLEARANCE = 0.03  # m, = TaskCfg.palm_clearance (tests check they agree)
 RADIAL_TOL = 0.004  # m: a pad within this of the part's side touches it
@@ -238,8 +238,10 @@ def main(argv=None) -> int:
         default=None,
         help="also write the table between the reach markers of this file (default docs/objects.md)",
     )
+    add_verbose_flag(ap)
     add_debug_flag(ap)
     args = ap.parse_args(argv)  # fmt: skip
+    quiet_startup(args.verbose)
     table = render_table(args.hand)
     print(table)
     if args.docs is not None:
