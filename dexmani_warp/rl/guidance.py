@@ -51,8 +51,10 @@ class GuidanceConfig:
     # the joint displacement u of Eq. 9: "target" = q_tar(a) - q, the whole distance to the absolute joint
     # target (40-90 mm of fingertip travel on LEAP + cap); "local" = the same direction scaled so that the
     # candidate's largest fingertip move (over the touching fingers) is ``local_travel``, the scale of the
-    # 4-frame human windows the prior learned from (docs/signal.md, "The candidate model")
-    displacement: str = "target"
+    # 4-frame human windows the prior learned from. On 1,068 states of a PPO policy (LEAP + cap, CPU) the
+    # energy ranks the turn at Spearman 0.167 +- 0.012 with "local" against 0.102 +- 0.013 with "target"
+    # (docs/findings/2026-12-22_guidance-signal.md)
+    displacement: str = "local"
     local_travel: float = 0.002  # [m] fingertip travel of a local candidate (human windows: about 2 mm)
     seed: int = 0  # the guidance draws from its own generator, so the mode never shifts the policy's RNG
 
