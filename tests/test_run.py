@@ -69,7 +69,10 @@ def test_train_resume_evaluate(tmp_path, capsys):
     ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
     assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
 
+    # the mean action only: both policies (the default) are evaluated in test_baselines_train_and_evaluate,
+    # test_dexmani_trains_and_evaluates_through_its_wrapper and tests/test_evaluate.py
     argv = ["--iterations", "1", "--resume", "--eval-envs", "2", "--eval-episodes", "1", "--eval-seeds", "1"]
+    argv += ["--eval-policy", "mean"]
     with pytest.raises(
         SystemExit, match="trained with --protocol default, the command line gives --protocol paper"
     ):
