@@ -29,6 +29,12 @@ VERSION = 1
 KEPT = ("encoder.", "context.", "energy_head.", "magnitude.")
 PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
 MAX_GRAPHS = 4  # captured encoder graphs kept per prior (input buffer sets: training env, evaluation envs)
+# CPU: samples per encoder pass. A batch is encoded in chunks of this many samples (each sample's z depends on
+# that sample alone), so that a layer's activations (16 MB at most) stay within the allocator's reused memory,
+# where one pass over 256 envs writes 130 MB MLP activations into freshly mapped pages: 256 envs encode in
+# 6.7 s instead of 9.5 s (8: 7.0 s, 16: 7.2 s, 64: 8.1 s; loaded 2-core CPU, one thread), the same z bit for
+# bit there. CUDA: one pass
+CPU_CHUNK = 32
 
 
 def default_prior_path(variant: str = "dexmani") -> Path:
@@ -59,6 +65,7 @@ class FrozenPrior(nn.Module):
         self.energy_head = EnergyHead(hid, cfg.descriptor_dim, cfg.energy_hidden) if cfg.has_energy else None
         self.magnitude = ScalarHead(hid) if cfg.has_context and cfg.weights.magnitude > 0 else None
         self._capture = True  # CUDA: replay encode as a graph on inputs it has seen (capture_encoder)
+        self.cpu_chunk: int | None = CPU_CHUNK  # CPU: samples per encoder pass; None: the whole batch at once
 
     @property
     def z_dim(self) -> int:
@@ -122,7 +129,13 @@ class FrozenPrior(nn.Module):
                         RuntimeWarning,
                         stacklevel=3,
                     )
-            return self.encoder.z(rgb, tactile.float(), time_index).float()
+            c, b = self.cpu_chunk, rgb.shape[0]
+            if rgb.is_cuda or not c or b <= c:
+                return self.encoder.z(rgb, tactile.float(), time_index).float()
+            tac = tactile.float()
+            return torch.cat(
+                [self.encoder.z(rgb[i : i + c], tac[i : i + c], time_index).float() for i in range(0, b, c)]
+            )
 
     def _graph_replay(self, rgb, tactile, time_index) -> torch.Tensor | None:
         """The captured graph's z for these inputs (recorded at their second call), or None: call plainly."""

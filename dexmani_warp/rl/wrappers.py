@@ -8,6 +8,10 @@ Observation groups it adds to the task env's own (``policy``, ``critic``):
 | ``manip`` | [N, 6] m_t, or [N, 20] retargeted human pose (VTA, VTA-E) | vtm, vta, vta-e, dexmani |
 | ``guidance`` | [N, D+15+15D+5+3] flat (q, p, J, tactile, d) for the guidance | residual methods |
 
+The encoder's history takes a frame at the human recordings' rate (``WrapperConfig.frame_hz``, 30 Hz): every
+``frame_every = round(control_hz / frame_hz)`` control steps (2 at the ``paper`` protocol's 60 Hz, 1 at the
+default 20 Hz); only those steps render, push and encode, the others keep z.
+
 Actions: with ``residual=True`` rsl_rl's action is ``u = [a0, Δa, b]`` (3A); the env receives
 ``clip(a0 + lam_R Δa, -1, 1)`` and b is ignored (it is stored by rsl_rl only for the log-prob).
 """
@@ -30,7 +34,14 @@ class WrapperConfig:
     residual: bool = False  # latent action [a0, Δa, b] executed as clip(a0 + lam_r Δa)
     lam_r: float = 0.5  # lambda_R, residual scale (Δa starts at 0: zero-initialised output layer)
     use_encoder: bool = False  # add group "z" from the frozen prior's encoder
-    encode_every: int = 1  # control steps between encoder passes (frames are still pushed every step)
+    # control steps between encoder passes, rounded up to whole frames of the history (below); 1 = z of every
+    # new frame, the paper's per-step encoder
+    encode_every: int = 1
+    # Hz, the frame rate of the human recordings the frozen encoder was pretrained on (docs/human_data.md,
+    # ``fps``: 30, as in the paper): the history takes a frame every round(control_hz / frame_hz) control
+    # steps (at least 1), so its H frames span the time they spanned in pretraining (8 frames = 0.27 s);
+    # frame steps render, push and encode, steps between them keep z. None: a frame every control step
+    frame_hz: float | None = 30.0
     manip: str | None = None  # "m_t" | "human" | None: content of group "manip"
     guidance: bool = False  # add the flat "guidance" context group
     policy_group: str = "policy"  # the task env's actor group
@@ -43,6 +54,21 @@ class WrapperConfig:
             raise ValueError(f"WrapperConfig.lam_r: must be > 0, got {self.lam_r}")
         if int(self.encode_every) != self.encode_every or self.encode_every < 1:
             raise ValueError(f"WrapperConfig.encode_every: must be an integer >= 1, got {self.encode_every}")
+        if self.frame_hz is not None and not self.frame_hz > 0:
+            raise ValueError(f"WrapperConfig.frame_hz: must be > 0 or None, got {self.frame_hz}")
+
+
+def frame_steps(control_hz: float | None, frame_hz: float | None) -> int:
+    """Control steps between two frames of the encoder's history: round(control_hz / frame_hz), at least 1
+    (1 where either rate is unknown)."""
+    if not control_hz or frame_hz is None:
+        return 1
+    return max(1, round(float(control_hz) / float(frame_hz)))
+
+
+def env_control_hz(env) -> float | None:
+    """The task env's control rate (``env.cfg.sim.control_hz``), None where it has none."""
+    return getattr(getattr(getattr(env, "cfg", None), "sim", None), "control_hz", None)
 
 
 class MethodEnv(VecEnv):
@@ -78,7 +104,12 @@ class MethodEnv(VecEnv):
             # an encoder that takes time_index reads the rings in place; others get the frames oldest first
             self._ring_encoder = "time_index" in inspect.signature(prior.encode).parameters
         self._z: torch.Tensor | None = None  # last encoder output [N,Z]
-        self._frames = 0  # control steps observed (host counter: no sync)
+        # frame cadence (WrapperConfig.frame_hz) and z cadence in frames (encode_every rounded up to frames)
+        self.frame_every = frame_steps(env_control_hz(env), cfg.frame_hz)
+        self.encode_every_frames = -(-int(cfg.encode_every) // self.frame_every)
+        self._steps = 0  # control steps observed (host counters: no sync)
+        self._frames = 0  # frames pushed
+        self._pending: torch.Tensor | None = None  # [N] bool envs reset since the last frame
         self._obs = self._observe(torch.ones(self.num_envs, dtype=torch.bool, device=self.device))
 
     # rsl_rl writes episode_length_buf (init_at_random_ep_len); keep it the env's own tensor
@@ -101,9 +132,9 @@ class MethodEnv(VecEnv):
         self.camera.reset(reset)
         hist = self._hist
         hist.push(self.camera.render(), self.env.tactile, reset)  # in place: no copy of the history
-        # z is refreshed every encode_every steps for all envs at once (an env that just reset keeps the
-        # previous z for at most encode_every - 1 steps); encode_every = 1 is the paper's per-step encoder
-        if self._z is None or self._frames % self.cfg.encode_every == 0:
+        # z is refreshed every encode_every_frames frames for all envs at once (an env that just reset keeps
+        # the previous z until then); 1 is the paper's per-step encoder
+        if self._z is None or self._frames % self.encode_every_frames == 0:
             if self._ring_encoder:
                 self._z = self.prior.encode(hist.rgb, hist.tactile, time_index=hist.time_index)
             else:
@@ -116,7 +147,16 @@ class MethodEnv(VecEnv):
         groups = {k: base[k] for k in base.keys()}
         e = self.env
         if self.cfg.use_encoder:
-            groups["z"] = self._update_history(reset)
+            # a frame every frame_every steps; envs reset in between restart their history at the next frame
+            # (until then they keep z, at most frame_every - 1 steps)
+            pending = reset if self._pending is None else self._pending | reset
+            if self._steps % self.frame_every == 0:
+                self._pending = None
+                self._update_history(pending)
+            else:
+                self._pending = pending
+            self._steps += 1
+            groups["z"] = self._z
         if self.cfg.manip == "m_t":
             groups["manip"] = e.m_t
         elif self.cfg.manip == "human":

@@ -95,3 +95,18 @@ def test_compiled_encoder_equals_eager_and_falls_back(tiny, tmp_path, monkeypatc
     assert torch.equal(prior.encode(b["rgb"], b["tactile"]), z)  # eager from then on
     with pytest.raises(ValueError, match="rgb: expected"):
         prior.compile_encoder().encode(b["rgb"][:, :1], b["tactile"])
+
+
+def test_cpu_chunks_give_the_whole_batch_z(tiny, tmp_path):
+    """``FrozenPrior.cpu_chunk``: a CPU batch encoded in chunks (a last partial one too) gives the z of one
+    pass, frames oldest first and in a ring (``time_index``)."""
+    cfg = tiny("dexmani")
+    torch.manual_seed(0)
+    prior = load_frozen_prior(export_frozen(PriorModel(cfg).eval(), tmp_path / "p.pt"))
+    b = synthetic_batch(cfg, 7)
+    for ti in (None, torch.roll(torch.arange(cfg.history), 1)):
+        prior.cpu_chunk = None
+        z = prior.encode(b["rgb"], b["tactile"], time_index=ti)
+        prior.cpu_chunk = 3
+        zc = prior.encode(b["rgb"], b["tactile"], time_index=ti)
+        assert zc.shape == z.shape and torch.allclose(zc, z, atol=1e-6)
