@@ -53,12 +53,13 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
         if has.any():
             xs, a0s, bs = x[has], mu0[has], b[has]
             with torch.enable_grad():
-                inp = torch.cat([xs, a0s, bs], -1).detach().requires_grad_(True)
+                scale = actor.bias_scale  # b enters the residual as bias_scale * b
+                inp = torch.cat([xs, a0s, scale * bs], -1).detach().requires_grad_(True)
                 mur = actor.res(inp)
                 jac = torch.stack(
                     [torch.autograd.grad(mur[:, i].sum(), inp, retain_graph=True)[0] for i in range(A)], 1
                 )  # [n, A, in]: rows of the residual's Jacobian
-            d_b, d_a0 = jac[..., -A:], jac[..., -2 * A : -A]
+            d_b, d_a0 = scale * jac[..., -A:], jac[..., -2 * A : -A]  # d mu_r / d b in action units
             with torch.no_grad():
                 corr = lam * mur
                 zero = lam * actor.res(torch.cat([xs, a0s, torch.zeros_like(bs)], -1))
@@ -76,7 +77,7 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
     out = {k: mean_sem(v) for k, v in rows.items()}
     out.update(
         method=built.cfg.method, guidance=built.cfg.guidance, iterations=int(infos.get("next_iter", 0)),
-        states=envs * steps, states_with_bias=active,
+        states=envs * steps, states_with_bias=active, bias_share=active / (envs * steps),
         std_base=float(actor.log_std0.detach().exp().mean()),
         std_residual=float(actor.log_stdr.detach().exp().mean()),
     )  # fmt: skip
