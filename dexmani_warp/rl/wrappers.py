@@ -188,8 +188,11 @@ class MethodEnv(VecEnv):
 
     def replicate_worlds(self, src: torch.Tensor, dst: torch.Tensor) -> None:
         """Worlds ``dst`` become exact copies of worlds ``src`` (the task env's ``replicate_worlds``) with the
-        method's own per-world state: the encoder's frame history, z and the observation groups."""
+        method's own per-world state: the encoder's frame history, z, a reset waiting for the next frame and
+        the observation groups."""
         self.env.replicate_worlds(src, dst)
+        if self._pending is not None:
+            self._pending[dst] = self._pending[src]
         if self._hist is not None:
             for ring in (self._hist.rgb, self._hist.tactile):
                 ring[dst] = ring[src]
