@@ -149,7 +149,8 @@ def _parser() -> argparse.ArgumentParser:
         "--encode-every",
         type=int,
         default=1,
-        help="control steps between frozen-encoder passes (default 1 = every step, as in the paper)",
+        help="control steps between frozen-encoder passes, rounded up to whole frames of the 30 Hz history "
+        "(default 1 = z of every new frame, as in the paper)",
     )
     p.add_argument(
         "--compile-encoder",
