@@ -341,7 +341,7 @@ def protocol_settings(protocol: str) -> dict:
     return dict(PROTOCOLS[protocol])
 
 
-def _merged(items, protocol: str, settings: dict | None) -> dict[str, str]:
+def merged_settings(items, protocol: str, settings: dict | None) -> dict[str, str]:
     """The protocol's settings (``settings`` if given, else ``PROTOCOLS[protocol]``) with ``field=value``
     strings applied, later items winning: FIELD -> text."""
     base = protocol_settings(protocol) if settings is None else settings
@@ -354,7 +354,7 @@ def _merged(items, protocol: str, settings: dict | None) -> dict[str, str]:
     return flat
 
 
-def _parse(key: str, text: str, kind: str, field: str = ""):
+def parse_field(key: str, text: str, kind: str, field: str = ""):
     """``text`` as a value of dataclass field type ``kind`` (bool | int | float | str | float | None);
     ``1/60``-style fractions for floats. ``key`` and ``field`` (``SimCfg.dt``) name it in the error."""
     try:
@@ -383,13 +383,13 @@ def task_overrides(
     (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``,
     ``sim.control_hz=20``); later items win. ``settings``: the protocol's recorded settings (a
     checkpoint's), instead of ``PROTOCOLS[protocol]``. ``sim``: ``--sim`` strings, applied over the
-    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``ppo_overrides``), skipped
+    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``rl.ppo.ppo_overrides``), skipped
     here."""
     from dataclasses import fields, replace
 
     groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg, "sim": SimCfg}
     out, sub = {}, {"reset": {}, "obs": {}, "sim": {}}
-    for key, text in _merged(items, protocol, settings).items():
+    for key, text in merged_settings(items, protocol, settings).items():
         grp, _, name = key.rpartition(".")
         if grp == "ppo":
             continue
@@ -401,7 +401,7 @@ def task_overrides(
                 f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.* for "
                 "ResetCfg, ObsCfg, SimCfg and the PPO baseline)"
             )
-        value = _parse(f"--env {key}", text, types[name], f"{cls.__name__}.{name}")
+        value = parse_field(f"--env {key}", text, types[name], f"{cls.__name__}.{name}")
         if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
             raise ValueError(f"--env {key}: set by its own command-line option")
         (sub[grp] if grp else out)[name] = value
@@ -412,33 +412,6 @@ def task_overrides(
     if sub["sim"] or sim:
         out["sim"] = sim_cfg_from_strings(list(sim), base=sub["sim"])
     return out
-
-
-def ppo_overrides(
-    items: list[str] | tuple[str, ...] = (), protocol: str = "default", settings: dict | None = None
-) -> tuple[str | None, dict]:
-    """-> (the PPO preset the protocol fixes or None, PPOCfg field overrides) from the ``ppo.*`` entries of
-    the protocol's settings and of ``items`` (``ppo.actor_obs=policy``, ``ppo.preset=throughput``)."""
-    from dataclasses import fields
-
-    from dexmani_warp.rl.ppo import PRESETS, PPOCfg
-
-    types = {f.name: f.type for f in fields(PPOCfg)}
-    preset, out = None, {}
-    for key, text in _merged(items, protocol, settings).items():
-        grp, _, name = key.rpartition(".")
-        if grp != "ppo":
-            continue
-        if name == "preset":
-            if text not in PRESETS:
-                raise ValueError(f"--env {key}={text}: expected one of {sorted(PRESETS)}")
-            preset = text
-        elif types.get(name) in ("bool", "int", "float", "str"):
-            out[name] = _parse(f"--env {key}", text, types[name])
-        else:
-            allowed = ["preset"] + [k for k, t in types.items() if t in ("bool", "int", "float", "str")]
-            raise ValueError(f"--env {key}={text}: unknown PPO setting (ppo.*: {allowed})")
-    return preset, out
 
 
 def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | None = None) -> SimCfg:
@@ -452,5 +425,5 @@ def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | N
         key, sep, text = item.partition("=")
         if not sep or key not in types:
             raise ValueError(f"--sim {item!r}: expected field=value with field one of {sorted(types)}")
-        kw[key] = _parse(f"--sim {key}", text, types[key], f"SimCfg.{key}")
+        kw[key] = parse_field(f"--sim {key}", text, types[key], f"SimCfg.{key}")
     return SimCfg(**kw)

@@ -130,11 +130,13 @@ def test_tables_with_repeated_headers_keep_every_column():
 def test_signal_preset_probes_three_tasks_and_a_checkpoint(tmp_path):
     ck = tmp_path / "checkpoint.pt"
     a = argparse.Namespace(tiny=False, device="cuda", sim=[], checkpoint=str(ck), prior="p.pt",
-                           tactile_model="literal", protocol="paper", states=64, action_std=0.3)  # fmt: skip
+                           tactile_model="literal", protocol="paper", states=64, action_std=0.3, rounds=5,
+                           gap=2, probe_minutes=None)  # fmt: skip
     steps = SUITE.steps_of("signal", a)
     assert [s.name for s in steps] == ["checkpoint", "random_cap", "random_rotate", "random_faucet"]
     assert all(s.kind == "guidance_signal" and "--prior" in s.argv for s in steps)
-    assert all(s.argv[s.argv.index("--states") + 1] == "64" for s in steps)
+    assert all(s.argv[s.argv.index("--groups") + 1] == "64" for s in steps)  # --states: groups per round
+    assert all(s.argv[s.argv.index("--rounds") + 1] == "5" and "--states-out" in s.argv for s in steps)
     assert steps[0].argv[-2:] == ["--checkpoint", str(ck)] and "--protocol" not in steps[0].argv
     rand = ["--random", "--action-std", "0.3", "--task", "rotate", "--hand", "leap", "--protocol", "paper"]
     assert steps[2].argv[-9:] == rand

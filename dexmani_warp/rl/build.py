@@ -58,7 +58,7 @@ class BuildCfg:
             from dexmani_warp.tasks.cfg import protocol_settings
 
             self.protocol_settings = protocol_settings(self.protocol)
-        from dexmani_warp.tasks.cfg import ppo_overrides
+        from .ppo import ppo_overrides
 
         # a protocol that fixes the PPO preset (ppo.preset, --env ppo.preset=...) sets it for every run
         fixed, _ = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
@@ -68,7 +68,7 @@ class BuildCfg:
     def ppo(self) -> PPOCfg:
         """The preset's PPOCfg with the protocol's ``ppo.*`` settings and --env ppo.* entries, then
         ``ppo_overrides``."""
-        from dexmani_warp.tasks.cfg import ppo_overrides
+        from .ppo import ppo_overrides
 
         _, proto = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
         return ppo_preset(self.preset, **{**proto, **self.ppo_overrides})

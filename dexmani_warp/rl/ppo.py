@@ -126,3 +126,30 @@ def ppo_preset(name: str, **overrides) -> PPOCfg:
     if bad:
         raise ValueError(f"PPO preset {name!r}: unknown field(s) {bad}")
     return dataclasses.replace(PRESETS[name], **overrides)
+
+
+def ppo_overrides(
+    items: list[str] | tuple[str, ...] = (), protocol: str = "default", settings: dict | None = None
+) -> tuple[str | None, dict]:
+    """-> (the PPO preset the protocol fixes or None, PPOCfg field overrides) from the ``ppo.*`` entries of
+    the protocol's settings and of ``items`` (``ppo.actor_obs=policy``, ``ppo.preset=throughput``)."""
+    from dataclasses import fields
+
+    from dexmani_warp.tasks.cfg import merged_settings, parse_field
+
+    types = {f.name: f.type for f in fields(PPOCfg)}
+    preset, out = None, {}
+    for key, text in merged_settings(items, protocol, settings).items():
+        grp, _, name = key.rpartition(".")
+        if grp != "ppo":
+            continue
+        if name == "preset":
+            if text not in PRESETS:
+                raise ValueError(f"--env {key}={text}: expected one of {sorted(PRESETS)}")
+            preset = text
+        elif types.get(name) in ("bool", "int", "float", "str"):
+            out[name] = parse_field(f"--env {key}", text, types[name])
+        else:
+            allowed = ["preset"] + [k for k, t in types.items() if t in ("bool", "int", "float", "str")]
+            raise ValueError(f"--env {key}={text}: unknown PPO setting (ppo.*: {allowed})")
+    return preset, out

@@ -77,8 +77,9 @@ def test_ablation_scores(env):
     torch.testing.assert_close(used.sort().values, ctx.z[:, 0].sort().values)  # a permutation of the envs
     assert ((used - ctx.z[:, 0]).abs() > 0.5).all()  # ... in which no env keeps its own context
     # greedy-m: argmax over valid of the transmission ratio about d, i.e. argmin d^T M^-1 d
-    gm = _guidance(env, mode="greedy-m")(ctx, a0)
-    q_tar = env.action_to_target(gm.candidates)
+    g = _guidance(env, mode="greedy-m")
+    gm = g(ctx, a0)
+    q_tar = g.evaluation_point(ctx, env.action_to_target(gm.candidates))  # the default local displacement
     _, J_c = env.kin(q_tar)
     m_a, _, valid = candidate_manipulability_change(
         ctx.p, ctx.J, J_c.clone(), q_tar - ctx.q[:, None], ctx.active, m_t=ctx.m
@@ -110,11 +111,12 @@ def test_local_displacement_moves_the_largest_touching_tip_by_local_travel(env):
     tips = (ctx.J[:, None] @ u_loc[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5]
     travel = torch.where(ctx.active[:, None], tips, 0.0).amax(-1)
     torch.testing.assert_close(travel, torch.full_like(travel, 0.002))
-    assert torch.equal(_guidance(env).evaluation_point(ctx, q_tar), q_tar)  # "target": Eq. 9 as written
+    target = _guidance(env, displacement="target")
+    assert torch.equal(target.evaluation_point(ctx, q_tar), q_tar)  # "target": Eq. 9 as written
     near = ctx.q[:, None] + 1e-4 * u  # a target closer than local_travel is taken as it is
     torch.testing.assert_close(g.evaluation_point(ctx, near), near)
     # the scores differ: the two models evaluate the prior at different points
-    s_t, v_t = _guidance(env, sigma_a=0.3).score(ctx, cand)[::2]
+    s_t, v_t = _guidance(env, sigma_a=0.3, displacement="target").score(ctx, cand)[::2]
     s_l, v_l = g.score(ctx, cand)[::2]
     assert not torch.allclose(v_t, v_l)
     with pytest.raises(ValueError, match="GuidanceConfig.displacement"):

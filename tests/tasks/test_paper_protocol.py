@@ -6,7 +6,9 @@ import math
 import pytest
 import torch
 from dexmani_warp.tasks import make_env
-from dexmani_warp.tasks.cfg import PROTOCOLS, ppo_overrides, task_overrides
+from dexmani_warp.tasks.cfg import PROTOCOLS, task_overrides
+
+from dexmani_warp.rl.ppo import ppo_overrides
 
 # PROTOCOLS["paper"] as runs recorded it before it took VTDexManip's placement, drive, rate and PPO input
 OLD_PAPER = {
