@@ -33,7 +33,8 @@ class RotateObjectEnv(RevoluteObjectEnv):
     """
 
     def _build_scene(self) -> Scene:
-        scene = super()._build_scene()
+        # called unbound with any object that has ``cfg`` (tests build scenes without an env): no super()
+        scene = RevoluteObjectEnv._build_scene(self)
         lift_clear_of_object(scene, TIP_CLEARANCE)
         return scene
 
