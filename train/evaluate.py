@@ -437,8 +437,10 @@ class LandscapeProbe:
 
 
 def _unit(v: torch.Tensor):
+    """v / |v|, or None for |v| <= 1e-6: in action units (|a| <= 1) that is float32 rounding, e.g. what is
+    left of greedy-M's pick after removing its part along the energy pick when both pick one candidate."""
     n = float(v.norm())
-    return v / n if n > 1e-9 else None
+    return v / n if n > 1e-6 else None
 
 
 def _num(x) -> float | None:
