@@ -4,7 +4,7 @@ Per control step and env, with the base action a0 [N,A] in [-1,1]:
 
 1. candidates  a_0 = a0,  a_k = clip(a0 + xi_k), xi_k ~ N(0, sigma_a^2 I), k = 1..K          [N,K+1,A]
 2. q_tar(a) through the task's action scaling;  u = q_tar - q, or its local part (``displacement``) [N,K+1,D]
-3. J(q_tar) from the candidate-kinematics kernel; m(a), v_hat(a), valid from
+3. J at the evaluation point from the candidate-kinematics kernel; m(a), v_hat(a), valid from
    ``candidate_manipulability_change`` (contact positions p + J u, current contact set)
 4. score S(a) (mode below); a* = argmin over valid candidates;  b = sg(clip_{b_max}(a* - a0))
 5. b = 0 where no candidate is valid or fewer than ``min_contacts`` fingers touch.
