@@ -80,6 +80,7 @@ def test_print_lists_the_expected_commands(exp, tmp_path, capsys):
         "--method vta-e --guidance energy" in line
         and "--protocol paper --device cpu --sim collide_every=2 &&" in line
     )
+    assert "--preset paper" in line  # the paper protocol fixes its PPO preset, and the budget counts in it
     # a missing prior blocks its runs (listed with the command that makes it), others still print
     (pri / "vtm.pt").unlink()
     assert (

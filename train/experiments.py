@@ -105,9 +105,25 @@ def steps_per_iteration(preset: str, num_envs: int | None) -> tuple[int, int]:
     return num_envs or p.num_envs, p.num_steps_per_env
 
 
+def effective_preset(a: argparse.Namespace) -> str:
+    """The PPO preset the runs train with: the protocol's own where it fixes one (``ppo.preset``: the
+    ``paper`` protocol's is ``paper``), else ``--preset``; the budget's iterations are counted in it."""
+    from dexmani_warp.cli import quiet_startup
+
+    quiet_startup()  # the protocols live in the task package, which starts Warp: no greeting on stdout
+    from dexmani_warp.rl.ppo import ppo_overrides
+
+    try:
+        fixed, _ = ppo_overrides([], a.protocol or "default")
+    except ValueError as err:
+        raise SystemExit(f"--protocol: {err}") from None
+    return fixed or a.preset
+
+
 def run_settings(spec: RunSpec, a: argparse.Namespace) -> dict:
     """What makes two runs comparable: recorded in experiment.json, checked before a folder is reused."""
-    n, steps = steps_per_iteration(a.preset, a.num_envs)
+    preset = effective_preset(a)
+    n, steps = steps_per_iteration(preset, a.num_envs)
     budget = a.budget or BUDGET[spec.task]
     iters = math.ceil(budget / (n * steps))
     return {
@@ -121,7 +137,7 @@ def run_settings(spec: RunSpec, a: argparse.Namespace) -> dict:
         "budget": budget,
         "iterations": iters,
         "env_steps": iters * n * steps,
-        "preset": a.preset,
+        "preset": preset,
         "num_envs": n,
         "steps_per_env": steps,
         "protocol": a.protocol,
@@ -151,9 +167,10 @@ def train_command(spec: RunSpec, a, out: str, iterations: int, resume: bool, pyt
         cmd += ["--guidance", spec.guidance]
     if a.priors and spec.method != "ppo":
         cmd += ["--prior", prior_path(spec, a)]
-    n, _ = steps_per_iteration(a.preset, a.num_envs)
+    preset = effective_preset(a)
+    n, _ = steps_per_iteration(preset, a.num_envs)
     cmd += ["--seed", str(spec.seed), "--out", out, "--iterations", str(iterations)]
-    cmd += ["--preset", a.preset, "--num-envs", str(n), "--no-eval"]
+    cmd += ["--preset", preset, "--num-envs", str(n), "--no-eval"]
     if a.protocol:
         cmd += ["--protocol", a.protocol]
     if a.device:
@@ -266,7 +283,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--budget", type=int, default=None, help=f"env-steps per run, every task (default by task: {BUDGET})"
     )
     p.add_argument(
-        "--preset", default="throughput", help="PPO preset passed to run.py (paper | throughput | cpu)"
+        "--preset", default="throughput",
+        help="PPO preset passed to run.py (paper | throughput | cpu) where the protocol fixes none",
     )
     p.add_argument("--num-envs", type=int, default=None, help="worlds per run (default: the preset's)")
     p.add_argument(
