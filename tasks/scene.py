@@ -139,18 +139,13 @@ def apply_hand_collider_options(builder: newton.ModelBuilder, shapes, sim) -> No
         meshify_boxes(builder, shapes)
 
 
-def _mean_tip_in_wrist(spec, add_hand, q=None) -> np.ndarray:
+def _mean_tip_in_wrist(spec, q=None) -> np.ndarray:
     """Mean active fingertip point [3] m, wrist frame, at joints ``q`` (default mid-range = action 0); FK of
     the hand."""
-    b = newton.ModelBuilder()
-    inst = add_hand(b, spec, xform=wp.transform_identity())
+    from dexmani_warp.hands.loader import posed_hand
+
     q_mid = 0.5 * (np.asarray(spec.joint_lower) + np.asarray(spec.joint_upper)) if q is None else q
-    for k, q in enumerate(q_mid):
-        b.joint_q[inst.coord_offset + k] = float(q)
-    m = b.finalize(device="cpu")
-    s = m.state()
-    newton.eval_fk(m, m.joint_q, m.joint_qd, s)
-    bq = s.body_q.numpy()
+    _, inst, bq = posed_hand(spec, q_mid)
     r2w = wp.transform(wp.vec3(*spec.root_to_wrist[:3]), wp.quat(*spec.root_to_wrist[3:]))
     root = wp.transform(wp.vec3(*bq[inst.root_body, :3]), wp.quat(*bq[inst.root_body, 3:]))
     w_inv = wp.transform_inverse(wp.transform_multiply(root, r2w))
@@ -202,11 +197,11 @@ def build_scene(cfg: TaskCfg, entries: list) -> Scene:
     from dexmani_warp.objects.loader import add_object
 
     spec = load_hand(cfg.hand)
-    tip_c = _mean_tip_in_wrist(spec, add_hand)
+    tip_c = _mean_tip_in_wrist(spec)
     # TaskCfg.hand_placement "vtdexmanip" on cap and faucet: the flat hand (every joint 0) above the object
     above = cfg.hand_placement == "vtdexmanip" and cfg.task in ("cap", "faucet")
     if above:
-        tip_c = _mean_tip_in_wrist(spec, add_hand, np.clip(0.0, spec.joint_lower, spec.joint_upper))
+        tip_c = _mean_tip_in_wrist(spec, np.clip(0.0, spec.joint_lower, spec.joint_upper))
     drive = None
     if cfg.hand_drive == "vtdexmanip":
         from dexmani_warp.hands.drive import vtdexmanip_drive

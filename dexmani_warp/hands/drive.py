@@ -28,20 +28,11 @@ SHADOW_WRIST_EFFORT = 2.175  # [N·m] shared.xml A_WRJ0 forcerange (A_WRJ1: 4.78
 def finger_length(spec: HandSpec) -> float:
     """Mean straight distance [m] from each non-thumb finger's first joint to its fingertip pad point with
     every joint at 0 (clipped to its limits): the flat hand; FK of the hand's USD."""
-    import newton
     import warp as wp
 
-    from .loader import add_hand
+    from .loader import posed_hand
 
-    b = newton.ModelBuilder()
-    inst = add_hand(b, spec, xform=wp.transform_identity())
-    q = np.clip(0.0, spec.joint_lower, spec.joint_upper)
-    for k, v in enumerate(q):
-        b.joint_q[inst.coord_offset + k] = float(v)
-    m = b.finalize(device="cpu")
-    s = m.state()
-    newton.eval_fk(m, m.joint_q, m.joint_qd, s)
-    bq = s.body_q.numpy()
+    m, inst, bq = posed_hand(spec, np.clip(0.0, spec.joint_lower, spec.joint_upper))
     parent, child = m.joint_parent.numpy(), m.joint_child.numpy()
     x_c = m.joint_X_c.numpy()
     moving = m.joint_dof_dim.numpy().sum(-1) > 0  # joints with a DOF

@@ -213,6 +213,22 @@ def add_hand(
     )
 
 
+def posed_hand(spec: HandSpec, q) -> tuple:
+    """The hand alone at the origin with joints ``q`` [D] rad -> (model, HandInstance, body_q [bodies, 7]):
+    forward kinematics on the CPU, for placement and measurement of a pose."""
+    import newton
+    import warp as wp
+
+    b = newton.ModelBuilder()
+    inst = add_hand(b, spec, xform=wp.transform_identity())
+    for k, v in enumerate(q):
+        b.joint_q[inst.coord_offset + k] = float(v)
+    m = b.finalize(device="cpu")
+    s = m.state()
+    newton.eval_fk(m, m.joint_q, m.joint_qd, s)
+    return m, inst, s.body_q.numpy()
+
+
 def wrist_transform(spec: HandSpec) -> np.ndarray:
     """[4, 4] pose of the wrist frame in the root-link frame (from ``root_to_wrist``)."""
     from scipy.spatial.transform import Rotation

@@ -27,7 +27,7 @@ from dexmani_warp.atomic import atomic_path
 
 from ..quat import quat_mul, quat_rotate
 from .candidate_kinematics import CandidateKinematics
-from .guidance import sym3_eigh
+from .guidance import local_displacement, sym3_eigh
 
 JOINT_REVOLUTE, JOINT_PRISMATIC = 1, 0
 
@@ -184,11 +184,7 @@ class DeployedPolicy(nn.Module):
         q_tar = self.q_lo + 0.5 * (cand + 1.0) * (self.q_hi - self.q_lo)
         u = q_tar - q[:, None]
         if self.local:  # Guidance.evaluation_point: the largest touching fingertip moves local_travel
-            tip = (J[:, None] @ u[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5]
-            touch = (act > 0.5)[:, None].expand_as(tip)
-            pick = touch | ~touch.any(-1, keepdim=True)
-            travel = torch.where(pick, tip, torch.zeros_like(tip)).amax(-1, keepdim=True)
-            u = (self.travel / travel.clamp_min(1e-9)).clamp(max=1.0) * u
+            u = local_displacement(u, J, act > 0.5, self.travel)
             q_tar = q[:, None] + u
         p_c, J_c = self.kin(q_tar)
         if self.desc == "human_action":

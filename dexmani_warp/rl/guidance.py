@@ -96,6 +96,16 @@ class GuidanceOutput:
     has_guidance: torch.Tensor  # [N] bool: some candidate valid and >= min_contacts contacts
 
 
+def local_displacement(u: torch.Tensor, J: torch.Tensor, active: torch.Tensor, travel: float) -> torch.Tensor:
+    """u [N,K,D] rad scaled per candidate so that its largest fingertip move max_i |J_i u| over the touching
+    fingers (all fingers where none touches) is at most ``travel`` [m]; J [N,5,3,D], active [N,5] bool."""
+    tip = (J[:, None] @ u[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5] m
+    touching = active[:, None].expand_as(tip)
+    pick = touching | ~touching.any(-1, keepdim=True)
+    moved = torch.where(pick, tip, torch.zeros_like(tip)).amax(-1, keepdim=True)
+    return (travel / moved.clamp_min(1e-9)).clamp(max=1.0) * u
+
+
 def _default_manipulability() -> Callable:
     from dexmani_warp.manipulability import candidate_manipulability_change
 
@@ -205,13 +215,8 @@ class Guidance:
         touches)."""
         if self.cfg.displacement == "target":
             return q_tar
-        u = q_tar - ctx.q[:, None]
-        tip = (ctx.J[:, None] @ u[:, :, None, :, None])[..., 0].norm(dim=-1)  # [N,K,5] m
-        touching = ctx.active[:, None].expand_as(tip)
-        any_touch = touching.any(-1, keepdim=True)
-        travel = torch.where(touching | ~any_touch, tip, torch.zeros_like(tip)).amax(-1, keepdim=True)
-        scale = (self.cfg.local_travel / travel.clamp_min(1e-9)).clamp(max=1.0)
-        return ctx.q[:, None] + scale * u
+        u = local_displacement(q_tar - ctx.q[:, None], ctx.J, ctx.active, self.cfg.local_travel)
+        return ctx.q[:, None] + u
 
     def _descriptor_change(self, ctx: GuidanceContext, q_tar: torch.Tensor):
         """-> (m_a [N,K,Dd], v_hat [N,K,Dd], valid [N,K]) for candidate targets q_tar [N,K,D] (evaluated at
