@@ -17,11 +17,11 @@ def test_placement_matches_the_task_scene():
     from dexmani_warp.tasks.cfg import TaskCfg
     from dexmani_warp.tasks.scene import _mean_tip_in_wrist
 
-    from dexmani_warp.hands import add_hand, load_hand
+    from dexmani_warp.hands import load_hand
 
     assert reach.PALM_CLEARANCE == TaskCfg().palm_clearance
     ws = reach.workspace("leap")
-    np.testing.assert_allclose(ws.tip_centre, _mean_tip_in_wrist(load_hand("leap"), add_hand), atol=1e-6)
+    np.testing.assert_allclose(ws.tip_centre, _mean_tip_in_wrist(load_hand("leap")), atol=1e-6)
     assert ws.points.shape == (reach.SAMPLES, 5, 3) and ws.active.tolist() == [True] * 4 + [False]
     assert np.isnan(ws.points[:, 4]).all() and np.isfinite(ws.points[:, :4]).all()
     assert ws.pad_radius == pytest.approx(0.0105)  # LEAP's pad capsules
