@@ -15,7 +15,10 @@ Rules (``claim_output``):
 - ``--resume``: the folder must hold a product to continue from; it is never removed;
 - ``--overwrite``: the old folder is moved aside (``<name>.replaced-<time>``) and deleted once the new
   command wrote its first product; if the new one ends before that, the old folder is put back. Only a
-  folder that looks like this kind of output (``markers``) is replaced, never one of unrelated files.
+  folder that looks like this kind of output (``markers``) is replaced, never one of unrelated files;
+- ``keep``: names of files that a launcher writes beside the output before the command starts (the
+  experiment queue's ``QUEUE_FILES``): they do not make a folder hold output, an undo never deletes them,
+  and ``--overwrite`` carries them into the new folder.
 
 Files inside are written through :mod:`dexmani_warp.atomic` (temp file + ``os.replace``).
 """
@@ -29,6 +32,10 @@ import tempfile
 import time
 from collections.abc import Iterator, Sequence
 from pathlib import Path
+
+# what train/experiments.py writes into a run folder before train/run.py claims it: the run's recorded
+# queue settings and the log of its commands
+QUEUE_FILES = ("experiment.json", "queue.log")
 
 
 class OutputError(ValueError):
@@ -64,7 +71,9 @@ def _has_product(folder: Path, product: str | Sequence[str]) -> bool:
 class Claim:
     """The claimed folder (``path``); see :func:`claim_output`. ``backup`` is the replaced folder, if any."""
 
-    def __init__(self, path: Path, product, existed: bool, backup: Path | None, resume: bool):
+    def __init__(
+        self, path: Path, product, existed: bool, backup: Path | None, resume: bool, keep: Sequence[str] = ()
+    ):
         self.path, self.product, self.existed, self.backup, self.resume = (
             path,
             product,
@@ -72,6 +81,7 @@ class Claim:
             backup,
             resume,
         )
+        self.keep = tuple(keep)
 
     def finish(self) -> None:
         """Keep the folder if it holds a product, else undo the claim; drop or restore the backup."""
@@ -83,9 +93,10 @@ class Claim:
                 shutil.rmtree(self.backup, ignore_errors=True)
             return
         if self.path.is_dir():
-            if self.existed and self.backup is None:  # an empty folder the user made: empty it again
+            if self.existed and self.backup is None:  # a folder the user or a launcher made: as it was
                 for child in self.path.iterdir():
-                    shutil.rmtree(child) if child.is_dir() else child.unlink()
+                    if child.name not in self.keep:
+                        shutil.rmtree(child) if child.is_dir() else child.unlink()
             else:
                 shutil.rmtree(self.path, ignore_errors=True)
         if self.backup is not None:
@@ -102,6 +113,7 @@ def claim_output(
     markers: Sequence[str] = (),
     what: str = "run",
     active: bool = True,
+    keep: Sequence[str] = (),
 ) -> Iterator[Claim | None]:
     """Claim ``path`` for a command's output (module docstring); ``active=False`` (torchrun ranks > 0) skips.
 
@@ -109,12 +121,13 @@ def claim_output(
         product: glob(s), relative to the folder, of the files that make the output worth keeping.
         markers: globs of files that identify this kind of output (with ``product``) for ``--overwrite``.
         what: the kind of output in messages ("run", "pretraining run", "dataset").
+        keep: file names a launcher wrote beside the output (module docstring), e.g. ``QUEUE_FILES``.
     """
     if not active:
         yield None
         return
     claim = prepare_output(
-        path, resume=resume, overwrite=overwrite, product=product, markers=markers, what=what
+        path, resume=resume, overwrite=overwrite, product=product, markers=markers, what=what, keep=keep
     )
     try:
         yield claim
@@ -123,7 +136,7 @@ def claim_output(
 
 
 def check_output(
-    path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run"
+    path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run", keep=()
 ) -> str:
     """The checks of :func:`claim_output` without touching anything; -> "new" | "resume" | "overwrite".
 
@@ -139,10 +152,11 @@ def check_output(
             raise OutputError(f"--resume: {p} holds no {what} to continue (no {_names(product)})")
         return "resume"
     check_writable(p)
-    if not (p.is_dir() and any(p.iterdir())):
+    held = sorted(c.name for c in p.iterdir() if c.name not in keep) if p.is_dir() else []
+    if not held:
         return "new"
     if not overwrite:
-        listing = ", ".join(sorted(c.name for c in p.iterdir())[:4])
+        listing = ", ".join(held[:4])
         raise OutputError(
             f"{p}: already holds a {what} ({listing}); pass --resume to continue it, --overwrite to replace "
             "it, or choose another --out"
@@ -157,21 +171,26 @@ def check_output(
 
 
 def prepare_output(
-    path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run"
+    path, *, resume=False, overwrite=False, product="checkpoint.pt", markers=(), what="run", keep=()
 ) -> Claim:
     """The checks and the move of :func:`claim_output`; call ``claim.finish()`` when the command ends."""
     p = Path(path)
-    mode = check_output(p, resume=resume, overwrite=overwrite, product=product, markers=markers, what=what)
+    mode = check_output(
+        p, resume=resume, overwrite=overwrite, product=product, markers=markers, what=what, keep=keep
+    )
     if mode == "resume":
-        return Claim(p, product, True, None, resume=True)
+        return Claim(p, product, True, None, resume=True, keep=keep)
     if mode == "new":
         existed = p.is_dir()
         p.mkdir(parents=True, exist_ok=True)
-        return Claim(p, product, existed=existed, backup=None, resume=False)
+        return Claim(p, product, existed=existed, backup=None, resume=False, keep=keep)
     backup = p.with_name(f"{p.name}.replaced-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}")
     os.replace(p, backup)
     p.mkdir()
-    return Claim(p, product, existed=True, backup=backup, resume=False)
+    for name in keep:  # copies: an undo puts the backup, with its own, back in place
+        if (backup / name).is_file():
+            shutil.copy2(backup / name, p / name)
+    return Claim(p, product, existed=True, backup=backup, resume=False, keep=keep)
 
 
 def _names(globs) -> str:

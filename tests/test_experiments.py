@@ -176,3 +176,15 @@ def test_failed_run_is_reported(exp, tmp_path, monkeypatch, capsys):
     assert "FAILED cap_leap_dexmani_zero_s0" in err and "queue.log" in err
     assert "exit code 3" in (res / "runs" / "cap_leap_dexmani_zero_s0" / "queue.log").read_text()
     assert (res / "runs" / "cap_leap_ppo_s0" / "eval_1000x3.json").is_file()  # the others finished
+
+
+def test_train_run_claims_the_folder_the_queue_prepared(exp, tmp_path):
+    """The queue writes experiment.json (and queue.log) before train/run.py starts in the same folder."""
+    from dexmani_warp.runs import check_output
+
+    run = load_script("train/run.py")
+    spec = exp.grid_runs("decisive", 1)[0]
+    p = exp.plan(spec, exp.parse_args(["decisive", *SMALL, "--results", str(tmp_path)]), "python")
+    exp.write_record(p)
+    (pathlib.Path(p["out"]) / exp.LOG_FILE).write_text("$ python train/run.py ...\n")
+    assert check_output(p["out"], **run.RUN_FILES) == "new"

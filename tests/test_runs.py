@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from dexmani_warp.runs import OutputError, check_writable, claim_output
+from dexmani_warp.runs import QUEUE_FILES, OutputError, check_output, check_writable, claim_output
 
 
 def _run(folder, product=True):
@@ -112,3 +112,21 @@ def test_inactive_claims_do_nothing(tmp_path):
     with claim_output(out, active=False) as c:  # torchrun ranks > 0
         assert c is None
     assert (out / "checkpoint.pt").read_bytes() == b"old"
+
+
+def test_a_launchers_files_do_not_make_a_run_and_are_never_deleted(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "experiment.json").write_text("{}")  # the queue records its settings, then starts the command
+    assert check_output(out, keep=QUEUE_FILES) == "new"
+    with pytest.raises(OutputError, match="already holds a run"):
+        check_output(out)  # without keep, the same folder holds something
+    with pytest.raises(RuntimeError), claim_output(out, keep=QUEUE_FILES):
+        (out / "curve.json").write_text("[]")
+        raise RuntimeError("failed before its first checkpoint")
+    assert sorted(p.name for p in out.iterdir()) == ["experiment.json"]
+    _run(out)
+    with claim_output(out, overwrite=True, markers=("curve.json",), keep=QUEUE_FILES):
+        assert (out / "experiment.json").read_text() == "{}"  # carried into the fresh folder
+        (out / "checkpoint.pt").write_bytes(b"new")
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pt", "experiment.json"]

@@ -33,6 +33,11 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from dexmani_warp.runs import QUEUE_FILES
+
+# the queue's files in each run folder (train/run.py leaves them in place when it claims the folder)
+RECORD_FILE, LOG_FILE = QUEUE_FILES
+
 ROOT = Path(__file__).resolve().parents[1]
 METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")  # = train/run.py METHODS
 GUIDED = ("dexmani", "vta-e")
@@ -210,7 +215,7 @@ def plan(spec: RunSpec, a, python: str) -> dict:
     """State of one run and the commands that finish it: done | evaluate | resume | new | blocked."""
     out = os.path.join(a.results, "runs", spec.name)
     settings = run_settings(spec, a)
-    rec = Path(out) / "experiment.json"
+    rec = Path(out) / RECORD_FILE
     if rec.is_file():
         old = json.loads(rec.read_text())
         for k, v in settings.items():
@@ -249,7 +254,7 @@ def write_record(p: dict) -> None:
     from dexmani_warp.atomic import atomic_write_json
 
     Path(p["out"]).mkdir(parents=True, exist_ok=True)
-    atomic_write_json(Path(p["out"]) / "experiment.json", p["settings"], indent=1)
+    atomic_write_json(Path(p["out"]) / RECORD_FILE, p["settings"], indent=1)
 
 
 def curve_env_steps(out: str) -> int:
@@ -262,7 +267,7 @@ def curve_env_steps(out: str) -> int:
 
 def execute(p: dict) -> tuple[dict, int]:
     """Run a plan's commands one after another (output appended to <out>/queue.log); -> (plan, exit code)."""
-    log = Path(p["out"]) / "queue.log"
+    log = Path(p["out"]) / LOG_FILE
     with open(log, "a") as f:
         for cmd in p["commands"]:
             f.write(f"$ {shlex.join(cmd)}\n")
@@ -283,7 +288,8 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--budget", type=int, default=None, help=f"env-steps per run, every task (default by task: {BUDGET})"
     )
     p.add_argument(
-        "--preset", default="throughput",
+        "--preset",
+        default="throughput",
         help="PPO preset passed to run.py (paper | throughput | cpu) where the protocol fixes none",
     )
     p.add_argument("--num-envs", type=int, default=None, help="worlds per run (default: the preset's)")
@@ -364,7 +370,7 @@ def main(argv=None) -> int:
             f"with {a.parallel} at once)"
         )
     for p in failed:
-        print(f"[experiments] FAILED {p['name']}: see {Path(p['out']) / 'queue.log'}", file=sys.stderr)
+        print(f"[experiments] FAILED {p['name']}: see {Path(p['out']) / LOG_FILE}", file=sys.stderr)
     blocked = [p for p in plans if p["state"] == "blocked"]
     return 1 if failed or blocked else 0
 

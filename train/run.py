@@ -40,13 +40,16 @@ from dexmani_warp.atomic import atomic_write_bytes
 from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, Built, build, make_task_env, wrap_eval_env
-from dexmani_warp.runs import OutputError, check_output, check_writable, claim_output
+from dexmani_warp.runs import QUEUE_FILES, OutputError, check_output, check_writable, claim_output
 
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
 DEFAULT_METHOD = "dexmani"
 #: what makes a run folder: the product worth keeping, and the files that mark one for --overwrite
+# the experiment queue writes QUEUE_FILES into a run folder before it starts this command there
 RUN_FILES = dict(
-    product="checkpoint.pt", markers=("curve.json", "curve.csv", "eval.json", "events.out.tfevents.*")
+    product="checkpoint.pt",
+    markers=("curve.json", "curve.csv", "eval.json", "events.out.tfevents.*"),
+    keep=QUEUE_FILES,
 )
 
 
