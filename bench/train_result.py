@@ -2,17 +2,21 @@
 
     python bench/train_result.py runs/ppo_cap_leap --out results/2026-12-17_cpu_train-ppo-cap-leap
     python bench/train_result.py runs/ppo_cap_leap --out DIR --device-name "NVIDIA H100 80GB HBM3"
+    python bench/train_result.py RUN --out DIR --device-name NAME --command "python train/run.py ..."
 
 Reads the run's ``checkpoint.pt`` (the arguments and build settings ``train/run.py`` recorded, and the
 curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the quick
-evaluation). Writes one row in the schema of ``bench/results.py``, with the ``train/run.py`` command that
+evaluation). A folder that came back from another machine without its checkpoint (a paper-preset PPO
+checkpoint is ~40 MB) is read with ``--command``: the ``train/run.py`` command it was made with, planned by
+``train/run.py`` itself (nothing is built) for the settings, and the folder's ``curve.json`` for the curve.
+Writes one row in the schema of ``bench/results.py``, with the ``train/run.py`` command that
 reproduces the run (its arguments that differ from the defaults) and ``curve.csv`` / ``curve.json`` beside
 it (as ``train/run.py`` writes them), so ``bench/report_benchmarks.py`` tabulates it with the runs
 ``bench/suite.py train`` records.
 
-The date and time are those of the checkpoint's last save. The device is the one the run trained on
-(``--device`` of the run; ``--device-name`` when the folder was copied from another machine); the commit is
-the checkout this command runs in unless ``--commit`` is given.
+The date and time are those of the checkpoint's last save (of ``curve.json`` with ``--command``). The
+device is the one the run trained on (``--device`` of the run; ``--device-name`` when the folder was copied
+from another machine); the commit is the checkout this command runs in unless ``--commit`` is given.
 """
 
 from __future__ import annotations
@@ -74,6 +78,36 @@ def load_run(run: Path) -> dict:
     return infos
 
 
+def infos_from_command(run: Path, command: str, run_py) -> dict:
+    """The ``infos`` of a folder without its checkpoint: ``command`` (``python train/run.py ARGS``) planned by
+    run.py (``plan_run``: method, prior, preset, protocol; nothing is built) and the folder's curve.json."""
+    import shlex
+
+    from dexmani_warp.dist_info import DistInfo
+
+    words = shlex.split(command)
+    at = next((i for i, w in enumerate(words) if w.endswith("run.py")), None)
+    if at is None:
+        raise SystemExit(f"--command: {command!r} is not a train/run.py command")
+    argv = words[at + 1 :]
+    try:
+        plan = run_py.plan_run(run_py.parse_args(argv), DistInfo(), run_py.given_flags(argv))
+    except SystemExit as err:
+        raise SystemExit(f"--command: {err}") from None
+    curve_path = run / "curve.json"
+    if not curve_path.is_file():
+        raise SystemExit(f"{curve_path}: no curve (is {run} a train/run.py folder?)")
+    cfg = plan.cfg
+    return {
+        "curve": json.loads(curve_path.read_text()),
+        "args": vars(plan.args),
+        "method": cfg.method,
+        "guidance": cfg.guidance,
+        "world_size": 1,
+        "build": cfg.to_dict(),
+    }
+
+
 def sim_of(build: dict) -> dict:
     """The complete SimCfg (a dict) the run's env used: the protocol's recorded ``sim.*`` entries, --env and
     --sim applied (rl/build.py ``BuildCfg.env_overrides``)."""
@@ -122,10 +156,13 @@ def main(argv=None) -> int:
     ap.add_argument("--notes", default="", help="what a reader must know to use the figures")
     ap.add_argument("--device-name", help="the card the run trained on, when not this machine's")
     ap.add_argument("--commit", help="the commit the run trained at (default: this checkout's)")
+    ap.add_argument(
+        "--command", help="the run's train/run.py command, for a folder without its checkpoint.pt"
+    )
     a = ap.parse_args(argv)
 
-    infos = load_run(a.run)
     run_py = run_script()
+    infos = infos_from_command(a.run, a.command, run_py) if a.command else load_run(a.run)
     row = row_of(infos, a.run)
     if a.device_name:
         device = {"name": a.device_name, "gpu": R.gpu_slug(a.device_name), "count": 1}
@@ -133,7 +170,8 @@ def main(argv=None) -> int:
         device = R.device_info(str(infos["build"].get("device") or "cpu"))
     from datetime import UTC, datetime
 
-    ended = datetime.fromtimestamp((a.run / "checkpoint.pt").stat().st_mtime, UTC)  # the last chunk's save
+    saved = a.run / ("curve.json" if a.command else "checkpoint.pt")
+    ended = datetime.fromtimestamp(saved.stat().st_mtime, UTC)  # the last chunk's save
     date, time = ended.strftime("%Y-%m-%d"), ended.strftime("%H:%M:%SZ")
     topic = a.topic or (
         f"{row['method'].upper()} on {row['hand']} + {row['task']}, {row['protocol']} protocol, "

@@ -80,3 +80,23 @@ def test_a_folder_without_a_run_is_named(tmp_path):
     with pytest.raises(SystemExit, match="curve is empty"):
         TR.main([str(run), "--out", str(tmp_path / "o")])
     assert not (tmp_path / "o" / "result.json").exists()
+
+
+def test_a_folder_without_its_checkpoint_is_read_with_its_command(tmp_path):
+    run = tmp_path / "copied"
+    run.mkdir()
+    (run / "curve.json").write_text(json.dumps(CURVE))
+    out = tmp_path / "o"
+    cmd = (
+        "python train/run.py --task cap --hand leap --method ppo --num-envs 256 --iterations 15 --device cuda "
+        "--no-eval --protocol paper --env hand_drive=asset"
+    )
+    assert TR.main([str(run), "--out", str(out), "--device-name", "NVIDIA H200", "--command", cmd]) == 0
+    res = R.load(out / "result.json")
+    row = res["figures"][0]
+    assert res["device"]["gpu"] == "h200" and row["env_steps"] == 61440 and row["num_envs"] == 256
+    assert row["preset"] == "paper"  # what train/run.py plans: the protocol fixes the preset
+    assert row["env"] == ["hand_drive=asset"] and row["protocol_settings"]["hand_drive"] == "vtdexmanip"
+    assert "--env hand_drive=asset" in res["command"][0]
+    with pytest.raises(SystemExit, match="not a train/run.py command"):
+        TR.main([str(run), "--out", str(out), "--command", "python train/evaluate.py x"])
