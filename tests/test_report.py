@@ -191,3 +191,30 @@ def test_empty_results_and_errors(tmp_path, capsys):
     (bad / "curve.csv").write_text("iteration,steps\n1,2\n")
     with pytest.raises(SystemExit, match=r"curve.csv: expected columns env_steps"):
         _build(tmp_path / "results", out)
+
+
+def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_path):
+    res = tmp_path / "results"
+    for s in (0, 1):
+        _run(res, "cap", "leap", "ppo", None, s, [(0.5, 0.5)])
+        _run(res, "cap", "leap", "dexmani", "energy", s, [(0.1, 0.1)])
+        _run(res, "cap", "leap", "dexmani", "zero", s, [(0.3, 0.3)])
+    ppo = res / "runs" / "cap_leap_ppo_s0"
+    ev = json.loads((ppo / "eval_10x2.json").read_text())
+    ev["run"]["env_steps"] = 9000  # one PPO seed trained longer than every other run
+    (ppo / "eval_10x2.json").write_text(json.dumps(ev))
+    dm = res / "runs" / "cap_leap_dexmani_s0" / "curve.csv"
+    dm.write_text("iteration,env_steps,success_rate,mean_angle,contacts_per_state,two_contact_share\n"
+                  "5,5000,0.1,1.0,0.9,0.2\n")  # fmt: skip
+    reading = tmp_path / "reading.md"
+    reading.write_text("Zero guidance is ahead.\n")
+    out = tmp_path / "docs" / "results.md"
+    assert REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2", "--reading", str(reading)]) == 0
+    md = out.read_text()
+    assert "--eval-tag 10x2 --reading" in md.splitlines()[2]  # the command that regenerates the page
+    assert "| Zero Guidance | -20.0 (spread 0.0: behind, beyond the spread) |" in md
+    assert "| PPO | 5,000, 9,000 | — | — |" in md
+    assert "| DexMani | 5,000 | 0.90 | 20.0 % |" in md  # the one run whose curve has the columns
+    assert "do not compare at one budget" in md and "**Reading.** Zero guidance is ahead." in md
+    with pytest.raises(SystemExit, match="--reading .*: no such file"):
+        REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2", "--reading", str(tmp_path / "x")])

@@ -131,14 +131,23 @@ def _guidance(method: str, guidance: str | None) -> str | None:
     return (guidance or "energy") if method in ("dexmani", "vta-e") else None
 
 
+# curve.csv columns read where present: sensed contacts per state and the share of states with >= 2 of them
+# (the guidance speaks only there), per chunk; an empty cell is None
+CONTACT_COLUMNS = ("contacts_per_state", "two_contact_share")
+
+
 def read_curve(path: Path) -> list[dict]:
-    """Rows (env_steps, success_rate, mean_angle) of a run's curve.csv; [] if it has none."""
+    """Rows (env_steps, success_rate, mean_angle, and CONTACT_COLUMNS where the file has them) of a run's
+    curve.csv; [] if it has none."""
     if not path.is_file():
         return []
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     try:
-        return [{k: float(r[k]) for k in ("env_steps", "success_rate", "mean_angle")} for r in rows]
+        out = [{k: float(r[k]) for k in ("env_steps", "success_rate", "mean_angle")} for r in rows]
+        for row, r in zip(out, rows):
+            row.update({k: float(r[k]) if r.get(k) else None for k in CONTACT_COLUMNS if k in r})
+        return out
     except (KeyError, ValueError) as err:
         raise SystemExit(f"{path}: expected columns env_steps, success_rate, mean_angle ({err})") from None
 
@@ -310,6 +319,19 @@ def decisive(runs, policy: str, seeds: int) -> dict:
         rows[METHOD_NAMES[key]] = {
             s: cell(runs, policy, "cap", LEAP, key, s, "success_rate", 100.0) for s in ("seen", "unseen")
         }
+    training = {}  # per method: trained env-steps and the last chunk's contact figures, over its runs
+    for key in DECISIVE:
+        mine = [r for r in runs if (r.task, r.hand, r.key) == ("cap", LEAP, key) and r.evaluation is not None]
+        last = [r.curve[-1] for r in mine if r.curve]
+        training[METHOD_NAMES[key]] = {
+            "env_steps": sorted({int(r.evaluation["run"].get("env_steps") or 0) for r in mine}),
+            **{
+                k: float(np.mean(v)) if (v := [c[k] for c in last if c.get(k) is not None]) else None
+                for k in CONTACT_COLUMNS
+            },
+        }
+    steps = [v for t in training.values() for v in t["env_steps"]]
+    equal_budget = not steps or max(steps) <= 1.01 * min(steps)
     leads = {}
     dm = rows["DexMani"]
     for other in ("PPO", "Zero Guidance"):
@@ -324,9 +346,10 @@ def decisive(runs, policy: str, seeds: int) -> dict:
                 "lead": diff,
                 "spread": spread,
                 "beyond_spread": diff > spread,
+                "behind_beyond_spread": -diff > spread,
                 "seeds": [a["n"], b["n"]],
             }
-    return {"rows": rows, "leads": leads, "seeds": seeds}
+    return {"rows": rows, "leads": leads, "seeds": seeds, "training": training, "equal_budget": equal_budget}
 
 
 def decisive_markdown(d: dict) -> list[str]:
@@ -354,9 +377,38 @@ def decisive_markdown(d: dict) -> list[str]:
             if x is None:
                 row.append("not run")
             else:
-                verdict = "beyond the spread" if x["beyond_spread"] else "within the spread"
+                verdict = "within the spread"
+                if x["beyond_spread"]:
+                    verdict = "beyond the spread"
+                elif x.get("behind_beyond_spread"):
+                    verdict = "behind, beyond the spread"
                 row.append(f"{x['lead']:+.1f} (spread {x['spread']:.1f}: {verdict})")
         lines.append(f"| {other} | " + " | ".join(row) + " |")
+    training = d.get("training") or {}
+    if any(t["env_steps"] for t in training.values()):
+        lines += [
+            "",
+            "Training, per method over its evaluated runs: the env-steps they trained, and from the last "
+            "chunk of their curves the sensed contacts per state and the share of states with two or more "
+            "(where the guidance can speak).",
+            "",
+            "| Method | Trained env-steps | Sensed contacts per state | States with ≥ 2 contacts |",
+            "|---|---|---|---|",
+        ]
+        for label, t in training.items():
+            steps = ", ".join(f"{v / 1e6:.2f} M" if v >= 100_000 else f"{v:,}" for v in t["env_steps"])
+            steps = steps or "not run"
+            cps, two = t.get("contacts_per_state"), t.get("two_contact_share")
+            lines.append(
+                f"| {label} | {steps} | {'—' if cps is None else f'{cps:.2f}'} | "
+                f"{'—' if two is None else f'{100 * two:.1f} %'} |"
+            )
+        if not d.get("equal_budget", True):
+            lines += ["", "**The methods trained different numbers of env-steps**: their rows do not compare "
+                      "at one budget."]  # fmt: skip
+    reading = d.get("reading")
+    if reading:
+        lines += ["", "**Reading.** " + reading.strip()]
     return lines + [""]
 
 
@@ -559,7 +611,16 @@ def plot_landscape(run: Run, land: dict, path: Path) -> None:
 
 
 # ---- the page ----------------------------------------------------------------------------------------------
-def build(results: Path, out: Path, json_path: Path, figdir: Path, tag: str, policy: str, seeds: int) -> dict:
+def build(
+    results: Path,
+    out: Path,
+    json_path: Path,
+    figdir: Path,
+    tag: str,
+    policy: str,
+    seeds: int,
+    reading: Path | None = None,
+) -> dict:
     runs = collect(results, tag)
     t1_cols = [
         (t, LEAP, s, f"{TASK_NAMES[t]} {s}") for t in ("cap", "rotate", "faucet") for s in ("seen", "unseen")
@@ -606,6 +667,10 @@ def build(results: Path, out: Path, json_path: Path, figdir: Path, tag: str, pol
         quality_table(runs, policy, seeds),
     ]
     dec = decisive(runs, policy, seeds)
+    if reading is not None:
+        if not reading.is_file():
+            raise SystemExit(f"--reading {reading}: no such file")
+        dec["reading"] = reading.read_text()
     curves = curve_series(runs)
     rel = lambda p: os.path.relpath(p, out.parent)  # noqa: E731
     figs = plot_curves(curves, figdir)
@@ -617,7 +682,10 @@ def build(results: Path, out: Path, json_path: Path, figdir: Path, tag: str, pol
     lines = [
         "# Results: the paper's tables with this project's numbers",
         "",
-        f"Generated by `python train/report.py {results} --out {out}` from the evaluations `eval_{tag}.json` "
+        f"Generated by `python train/report.py {results} --out {out}"
+        + (f" --eval-tag {tag}" if tag != "1000x3" else "")
+        + (f" --reading {reading}" if reading is not None else "")
+        + f"` from the evaluations `eval_{tag}.json` "
         "(train/evaluate.py) and learning curves `curve.csv` (train/run.py) of the run folders that "
         "train/experiments.py makes. Do not edit by hand.",
         "",
@@ -704,10 +772,16 @@ def main(argv=None) -> int:
     p.add_argument("--eval-tag", default="1000x3", help="read eval_<tag>.json (the paper's protocol: 1000x3)")
     p.add_argument("--policy", choices=("mean", "sample"), default="mean", help="which evaluated policy")
     p.add_argument("--seeds", type=int, default=3, help="training seeds a complete cell has")
+    p.add_argument(
+        "--reading",
+        type=Path,
+        default=None,
+        help="Markdown file: the reading of the decisive comparison, printed under its tables",
+    )
     a = p.parse_args(argv)
     json_path = a.json or a.out.with_suffix(".json")
     figdir = a.figures or a.out.with_name(f"{a.out.stem}_figures")
-    data = build(a.results, a.out, json_path, figdir, a.eval_tag, a.policy, a.seeds)
+    data = build(a.results, a.out, json_path, figdir, a.eval_tag, a.policy, a.seeds, a.reading)
     n_eval = sum(r["evaluated"] for r in data["runs"])
     print(
         f"[report] {len(data['runs'])} runs ({n_eval} evaluated) -> {a.out}, {json_path}, "
