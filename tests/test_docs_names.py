@@ -318,7 +318,9 @@ def commands() -> list[tuple[str, str, str, list[str]]]:
             m = COMMAND.search(cmd)
             if not m:
                 continue
-            flags = FLAG.findall(re.split(r"\s(?:python3?|torchrun)\s", m.group("rest"))[0])
+            rest = re.split(r"\s(?:python3?|torchrun)\s", m.group("rest"))[0]
+            # a quoted value (--extra='--flag ...') holds another command's flags
+            flags = FLAG.findall(re.sub(r"'[^']*'|\"[^\"]*\"", "", rest))
             if m.group("mod"):
                 out.append((page, "module", m.group("mod"), flags))
             else:
