@@ -833,6 +833,12 @@ def parse_args(argv=None) -> argparse.Namespace:
     d = EvalConfig()
     p.add_argument("run", help="run folder of train/run.py (with checkpoint.pt) or a checkpoint file")
     p.add_argument(
+        "--summarize-partial",
+        action="store_true",
+        help="print what the interrupted evaluation of these settings finished (its eval_<tag>.partial.json; "
+        "the checkpoint is not needed) and evaluate nothing",
+    )
+    p.add_argument(
         "--episodes-per-object", type=int, default=d.episodes_per_object, help="per object and seed"
     )
     p.add_argument("--seeds", type=int, default=d.seeds, help="evaluation seeds (mean ± std over them)")
@@ -887,12 +893,40 @@ def _fmt(stats: dict, key: str, scale: float = 1.0, nd: int = 3) -> str:
     return f"{m * scale:.{nd}f}" + (f" ± {sd * scale:.{nd}f}" if sd is not None else "")
 
 
+def partial_results(path: Path) -> dict:
+    """What an evaluation cut short measured, from its ``eval_<tag>.partial.json`` (no checkpoint needed):
+    ``{policy: {split: aggregate(...) | {"seeds": [...]}}}`` over the evaluation seeds whose rollouts are all
+    in the file (a seed counts when it holds as many finished rollouts as the most complete seed of its
+    split; a rollout still running when the evaluation stopped is not in the file)."""
+    import json
+
+    try:
+        data = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as err:
+        raise SystemExit(f"[evaluate] {path}: cannot read partial results ({err})") from None
+    if not str(data.get("format", "")).endswith("/partial") or "pieces" not in data:
+        raise SystemExit(f"[evaluate] {path}: not a partial evaluation (format {data.get('format')!r})")
+    rollouts: dict = {}  # (policy, split) -> seed -> group -> episodes
+    for key, piece in data["pieces"].items():
+        mode, split, seed, group = key.split("/")
+        rollouts.setdefault((mode, split), {}).setdefault(int(seed), {})[int(group)] = piece["episodes"]
+    out: dict = {}
+    for (mode, split), seeds in sorted(rollouts.items()):
+        most = max(len(groups) for groups in seeds.values())
+        done = sorted(s for s, groups in seeds.items() if len(groups) == most)
+        per_seed = [[e for g in sorted(seeds[s]) for e in seeds[s][g]] for s in done]
+        objects = sorted({e["object"] for eps in per_seed for e in eps})
+        out.setdefault(mode, {})[split] = aggregate(per_seed, objects) | {"seeds": done}
+    return out
+
+
 def summary_lines(report: dict) -> list[str]:
     """One line per (policy, split): success mean ± std over seeds and the quality metrics."""
     lines = []
     r = report["run"]
     for mode, splits in report["results"].items():
         for split, s in splits.items():
+
             def f(*a, s=s):
                 return _fmt(s, *a)
 
@@ -912,6 +946,19 @@ def main(argv=None) -> int:
     from dexmani_warp.cli import quiet_startup
 
     quiet_startup(a.verbose)
+    if a.summarize_partial:
+        cfg = config_from_args(a)
+        path = Path(cfg.out).with_suffix(".partial.json") if cfg.out else None
+        path = path or Path(a.run) / f"eval_{cfg.resolved_tag}.partial.json"
+        for mode, splits in partial_results(path).items():
+            for split, st in splits.items():
+                print(
+                    f"[eval] {path}: {split} ({mode} action), seeds {st['seeds']}: success "
+                    f"{_fmt(st, 'success_rate', 100, 1)} % | angle {_fmt(st, 'mean_angle', 1, 2)} rad | TCI "
+                    f"{_fmt(st, 'tci')} | LDLJ {_fmt(st, 'ldlj', 1, 2)} | SPARC {_fmt(st, 'sparc', 1, 2)} "
+                    f"({sum(st['episodes_per_seed'])} episodes)"
+                )
+        return 0
     rep = evaluate_run(a.run, config_from_args(a))
     for line in summary_lines(rep):
         print(line)
