@@ -24,9 +24,8 @@ import numpy as np
 import torch
 
 from dexmani_warp.cli import run_main
-
-HANDS = ("leap", "allegro", "shadow", "xhand")
-TASKS = ("cap", "rotate", "faucet")
+from dexmani_warp.hands.registry import BUILTIN
+from dexmani_warp.registry import task_names
 
 
 def world_contacts(env) -> np.ndarray:
@@ -61,8 +60,8 @@ def peaks(task: str, hand: str, n: int, steps: int, actions: str, device: str, s
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--hands", nargs="+", default=list(HANDS), choices=HANDS)
-    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    p.add_argument("--hands", nargs="+", default=list(BUILTIN), choices=tuple(BUILTIN))
+    p.add_argument("--tasks", nargs="+", default=list(task_names()), choices=task_names())
     p.add_argument("--envs", type=int, default=64)
     p.add_argument("--steps", type=int, default=30, help="control steps per hand x task")
     p.add_argument("--actions", choices=("violent", "smooth", "ppo0"), default="violent")

@@ -26,6 +26,7 @@ import time
 import torch
 
 from dexmani_warp.cli import run_main
+from dexmani_warp.registry import task_names
 
 
 def rollout(task: str, hand: str, n: int, device: str, sim, actions: torch.Tensor) -> dict:
@@ -64,7 +65,7 @@ def rollout(task: str, hand: str, n: int, device: str, sim, actions: torch.Tenso
 
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", default="cap", choices=("cap", "rotate", "faucet"))
+    p.add_argument("--task", default="cap", choices=task_names())
     p.add_argument("--hand", default="leap")
     p.add_argument("--num-envs", type=int, default=64)
     p.add_argument("--steps", type=int, default=100, help="control steps (20 Hz)")

@@ -56,6 +56,7 @@ import torch
 from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
 from dexmani_warp.prior.frozen import file_sha256
+from dexmani_warp.registry import task_names, task_spec
 
 SCORES = ("energy_target", "energy_local", "energy_local_flipped_d", "energy_local_other_z")
 SCORES += ("energy_local_other_m", "greedy_m_target", "greedy_m_local", "random", "kinematic")
@@ -155,7 +156,7 @@ def probe(args) -> tuple[dict, dict]:
     kw["obs"] = ObsCfg(**{**vars(kw.get("obs", ObsCfg())), "tactile_model": args.tactile_model})
     from dexmani_warp.objects.loader import load_manifest
 
-    entries = load_manifest(args.task, "seen", kw.get("objects_root") or None)
+    entries = load_manifest(task_spec(args.task).objects, "seen", kw.get("objects_root") or None)
     n_obj = len([e for e in entries if not kw.get("objects") or e.name in kw["objects"]])
     N = -(-G // n_obj) * C * n_obj  # whole groups of C worlds per object
     env = make_env(args.task, args.hand, N, device, seed=args.seed, **kw)
@@ -287,7 +288,7 @@ def main(argv=None) -> int:
     src.add_argument("--checkpoint", help="PPO checkpoint.pt whose mean action makes the states")
     src.add_argument("--random", action="store_true", help="states from random actions N(0, --action-std)")
     ap.add_argument("--action-std", type=float, default=0.8, help="std of --random actions (0.8)")
-    ap.add_argument("--task", default=None, choices=("cap", "rotate", "faucet"),
+    ap.add_argument("--task", default=None, choices=task_names(),
                     help="task (default: the checkpoint's, else cap)")  # fmt: skip
     ap.add_argument("--hand", default=None, help="hand (default: the checkpoint's, else leap)")
     ap.add_argument("--prior", default=None, help="frozen dexmani prior (default: the shipped one)")

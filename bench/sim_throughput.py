@@ -37,6 +37,8 @@ import torch
 
 from dexmani_warp.atomic import atomic_write_json
 from dexmani_warp.cli import run_main
+from dexmani_warp.hands.registry import BUILTIN
+from dexmani_warp.registry import task_names
 
 
 def measure(
@@ -168,8 +170,8 @@ def main(argv=None) -> None:
             2,
         )
     else:
-        hands = a.hands if a.hands is not None else ["leap", "allegro", "shadow", "xhand"]
-        tasks = a.tasks if a.tasks is not None else ["cap", "rotate", "faucet"]
+        hands = a.hands if a.hands is not None else list(BUILTIN)
+        tasks = a.tasks if a.tasks is not None else list(task_names())
         sizes, steps, warm = a.sizes or [1024, 4096, 8192], a.steps or 50, 5
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU (Warp cpu device)"
     print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions | sim {a.sim}")

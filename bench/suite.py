@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import results as R
+from dexmani_warp.hands.registry import BUILTIN
+from dexmani_warp.registry import task_names
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -457,7 +459,7 @@ def steps_of(preset: str, a) -> list[Step]:
                 parse_throughput,
                 files={"rows.json": "rows"},
             )
-            for h in ("leap", "allegro", "shadow", "xhand")
+            for h in BUILTIN
         ]
         out += [
             Step(
@@ -468,7 +470,8 @@ def steps_of(preset: str, a) -> list[Step]:
                 parse_throughput,
                 files={"rows.json": "rows"},
             )
-            for t in ("rotate", "faucet")
+            for t in task_names()
+            if t != "cap"  # cap: in the hand loop above
         ]
         peaks = (
             ["--envs", "2", "--steps", "3", "--hands", "leap", "--tasks", "cap"]
@@ -672,7 +675,7 @@ def steps_of(preset: str, a) -> list[Step]:
                 f"the guidance's signal on LEAP + {t}, states from random actions",
                 [*rand, "--task", t, "--hand", "leap", *proto],
             )  # fmt: skip
-            for t in (("cap",) if tiny else ("cap", "rotate", "faucet"))
+            for t in (("cap",) if tiny else task_names())
         ]
         return out
     raise ValueError(f"preset: expected one of {PRESETS} or all, got {preset!r}")

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 
 import results as R
+from dexmani_warp.registry import guided_methods
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -95,7 +96,7 @@ def row_of(infos: dict, run: Path) -> dict:
     sim = list(build.get("sim") or [])
     row = {
         "method": infos.get("method", build["method"]),
-        "guidance": infos.get("guidance") if infos.get("method") in ("dexmani", "vta-e") else None,
+        "guidance": infos.get("guidance") if infos.get("method") in guided_methods() else None,
         "task": build["task"],
         "hand": build["hand"],
         "num_envs": build["num_envs"] * int(infos.get("world_size", 1)),

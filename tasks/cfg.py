@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from dexmani_warp.registry import load, task_names, task_spec
+
 
 @dataclass
 class SimCfg:
@@ -278,8 +280,8 @@ class TaskCfg:
         for name in ("joint_range_noise", "joint_vel_noise"):
             if not getattr(self.reset, name) >= 0.0:
                 raise ValueError(f"ResetCfg.{name}: must be >= 0, got {getattr(self.reset, name)}")
-        if self.task not in ("cap", "rotate", "faucet"):
-            raise ValueError(f"TaskCfg.task: expected cap | rotate | faucet, got {self.task!r}")
+        if self.task not in task_names():
+            raise ValueError(f"TaskCfg.task: expected {' | '.join(task_names())}, got {self.task!r}")
         if self.split not in ("seen", "unseen", "all"):
             raise ValueError(f"TaskCfg.split: expected seen | unseen | all, got {self.split!r}")
         for name in ("num_envs", "episode_length"):
@@ -293,7 +295,7 @@ class TaskCfg:
             )
         if not 0.0 < self.action_ema <= 1.0:
             raise ValueError(f"TaskCfg.action_ema: must be in (0, 1], got {self.action_ema}")
-        want = RotateRewardCfg if self.task == "rotate" else CapRewardCfg
+        want = load(task_spec(self.task).reward)  # the reward config the task's env reads
         if not isinstance(self.reward, want):
             raise ValueError(
                 f"TaskCfg.reward: task {self.task!r} needs {want.__name__}, got {type(self.reward).__name__}"

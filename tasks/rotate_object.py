@@ -150,8 +150,8 @@ def lift_clear_of_object(scene: Scene, clearance: float) -> None:
     scene.wrist_pose[:, 2] += dz
 
 
-def default_cfg(**kw) -> TaskCfg:
+def default_cfg(task: str = "rotate", **kw) -> TaskCfg:
     """TaskCfg of Rotate Object with the supplement's settings; keyword overrides go to TaskCfg."""
     kw.setdefault("reward", RotateRewardCfg())
     kw.setdefault("episode_length", 600)
-    return TaskCfg(task="rotate", **kw)
+    return TaskCfg(task=task, **kw)

@@ -17,8 +17,8 @@ class TurnFaucetEnv(RevoluteObjectEnv):
     turn_axis_world = (0.0, 0.0, -1.0)  # clockwise seen from above: d points down
 
 
-def default_cfg(**kw) -> TaskCfg:
+def default_cfg(task: str = "faucet", **kw) -> TaskCfg:
     """TaskCfg of Turn Faucet with the supplement's settings; keyword overrides go to TaskCfg."""
     kw.setdefault("reward", CapRewardCfg(touch_gate=False))
     kw.setdefault("episode_length", 500)
-    return TaskCfg(task="faucet", **kw)
+    return TaskCfg(task=task, **kw)

@@ -28,10 +28,12 @@ class RevoluteObjectEnv(DexRotationEnv):
 
     def _build_scene(self) -> Scene:
         from dexmani_warp.objects.loader import load_manifest
+        from dexmani_warp.registry import task_spec
 
         splits = ("seen", "unseen") if self.cfg.split == "all" else (self.cfg.split,)
         root = self.cfg.objects_root or None
-        entries = [e for s in splits for e in load_manifest(self.cfg.task, s, root)]
+        catalogue = task_spec(self.cfg.task).objects  # the task's object catalogue (tasks may share one)
+        entries = [e for s in splits for e in load_manifest(catalogue, s, root)]
         if self.cfg.objects:
             known = {e.name for e in entries}
             missing = sorted(set(self.cfg.objects) - known)
@@ -135,8 +137,8 @@ class UnscrewCapEnv(RevoluteObjectEnv):
     """Unscrew Cap (episode 500 steps, touch-gated cap velocity reward)."""
 
 
-def default_cfg(**kw) -> TaskCfg:
+def default_cfg(task: str = "cap", **kw) -> TaskCfg:
     """TaskCfg of Unscrew Cap with the supplement's settings; keyword overrides go to TaskCfg."""
     kw.setdefault("reward", CapRewardCfg(touch_gate=True))
     kw.setdefault("episode_length", 500)
-    return TaskCfg(task="cap", **kw)
+    return TaskCfg(task=task, **kw)

@@ -37,8 +37,7 @@ import numpy as np
 import torch
 
 from dexmani_warp.atomic import atomic_write_json, atomic_write_text
-
-GUIDED = ("dexmani", "vta-e")  # residual methods: their guidance mode is part of the run
+from dexmani_warp.registry import guided_methods, method_spec, task_spec
 
 ROOT = Path(__file__).resolve().parents[1]
 FORMAT = "dexmani_warp.eval/1"
@@ -130,11 +129,12 @@ class TrainingAssembly:
             self.cfg = checkpoint_build_cfg(ckpt, infos, **changes)
         except ValueError as err:
             raise SystemExit(str(err)) from None
-        if self.cfg.method != "ppo" and not os.path.isfile(self.cfg.prior):
+        if method_spec(self.cfg.method).prior is not None and not os.path.isfile(self.cfg.prior):
             raise SystemExit(f"{ckpt}: its prior {self.cfg.prior} does not exist (--prior PATH if it moved)")
         self.ckpt, self.device, self.infos, self._payload = ckpt, device, infos, payload
         self.method, self.prior_path = self.cfg.method, self.cfg.prior
-        self.guidance_mode = self.cfg.guidance if self.method in GUIDED else None
+        # residual methods: their guidance mode is part of the run
+        self.guidance_mode = self.cfg.guidance if self.method in guided_methods() else None
         self.task, self.hand = self.cfg.task, self.cfg.hand
         self.saved_args = dict(infos.get("args") or {})
         self._wrapper = None  # the first env's method wrapper (its runner holds the policy)
@@ -552,7 +552,7 @@ def resolve_checkpoint(path: str | os.PathLike) -> tuple[Path, Path]:
 def _split_objects(task: str, split: str, root: str, only: tuple[str, ...]) -> list[str]:
     from dexmani_warp.objects.loader import load_manifest
 
-    names = [e.name for e in load_manifest(task, split, root or None)]
+    names = [e.name for e in load_manifest(task_spec(task).objects, split, root or None)]
     return [n for n in names if n in only] if only else names
 
 

@@ -33,43 +33,47 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from dexmani_warp.hands.registry import TRANSFER_HANDS
+from dexmani_warp.registry import guided_methods, method_names, task_names, task_spec
 from dexmani_warp.runs import QUEUE_FILES
 
 # the queue's files in each run folder (train/run.py leaves them in place when it claims the folder)
 RECORD_FILE, LOG_FILE = QUEUE_FILES
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")  # = train/run.py METHODS
-GUIDED = ("dexmani", "vta-e")
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")
-HANDS = ("shadow", "allegro", "xhand")
-# env-steps per training run by task. VTDexManip (the environments the paper adapts) trains PPO for 2,500
-# iterations x 32 steps x 200 envs = 16.0 M env-steps on the cap and 2,100 iterations (13.44 M) on the
-# faucet; Rotate Object gets the cap's budget. --budget replaces them for every task.
-BUDGET = {"cap": 16_000_000, "rotate": 16_000_000, "faucet": 13_440_000}
+# env-steps per training run: each task's TaskSpec.budget (dexmani_warp.registry). VTDexManip (the
+# environments the paper adapts) trains PPO for 2,500 iterations x 32 steps x 200 envs = 16.0 M env-steps on
+# the cap and 2,100 iterations (13.44 M) on the faucet; Rotate Object gets the cap's budget. --budget
+# replaces them for every task.
+
+
+def budgets() -> dict[str, int]:
+    """Env-steps per run by task (every registered task)."""
+    return {t: task_spec(t).budget for t in task_names()}
 
 
 def _grid(methods, tasks, hands, guidance=("energy",)) -> list[tuple[str, str, str, str | None]]:
     return [
-        (m, t, h, g if m in GUIDED else None)
+        (m, t, h, g if m in guided_methods() else None)
         for t in tasks
         for h in hands
         for m in methods
-        for g in (guidance if m in GUIDED else (None,))
+        for g in (guidance if m in guided_methods() else (None,))
     ]
 
 
 GRIDS: dict[str, list[tuple[str, str, str, str | None]]] = {
     # Table 1: every method on the three LEAP tasks (Table 4, execution quality, uses the same runs)
-    "table1": _grid(METHODS, ("cap", "rotate", "faucet"), ("leap",)),
+    "table1": _grid(method_names(table="table1"), task_names(table="table1"), ("leap",)),
     # Table 2: cross-hand transfer on the cap
-    "table2": _grid(("ppo", "vtm", "vta-e", "dexmani"), ("cap",), HANDS),
+    "table2": _grid(method_names(table="table2"), task_names(table="table2"), TRANSFER_HANDS),
     # Table 3: DexMani's guidance ablations on the paper's two ablation tasks (Unscrew, Faucet), LEAP
-    "ablation": [("dexmani", t, "leap", g) for t in ("cap", "faucet") for g in GUIDANCE_MODES],
+    "ablation": [("dexmani", t, "leap", g) for t in task_names(table="table3") for g in GUIDANCE_MODES],
     # the first comparison to run: does the guidance help beyond PPO and beyond zero / shuffled guidance?
     "decisive": [("ppo", "cap", "leap", None)]
     + [("dexmani", "cap", "leap", g) for g in ("energy", "zero", "shuffled")],
-    "quality": _grid(METHODS, ("cap", "rotate", "faucet"), ("leap",)),
+    "quality": _grid(method_names(table="table4"), task_names(table="table4"), ("leap",)),
 }
 GRIDS["all"] = list(dict.fromkeys(x for k in ("decisive", "table1", "ablation", "table2") for x in GRIDS[k]))
 
@@ -129,7 +133,7 @@ def run_settings(spec: RunSpec, a: argparse.Namespace) -> dict:
     """What makes two runs comparable: recorded in experiment.json, checked before a folder is reused."""
     preset = effective_preset(a)
     n, steps = steps_per_iteration(preset, a.num_envs)
-    budget = a.budget or BUDGET[spec.task]
+    budget = a.budget or task_spec(spec.task).budget
     iters = math.ceil(budget / (n * steps))
     return {
         "run": {
@@ -285,7 +289,10 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("grid", help=f"one of {', '.join(GRIDS)}")
     p.add_argument("--seeds", type=int, default=3, help="training seeds 0..S-1 per configuration")
     p.add_argument(
-        "--budget", type=int, default=None, help=f"env-steps per run, every task (default by task: {BUDGET})"
+        "--budget",
+        type=int,
+        default=None,
+        help=f"env-steps per run, every task (default by task: {budgets()})",
     )
     p.add_argument(
         "--preset",

@@ -44,7 +44,8 @@ def parse_args(argv=None) -> argparse.Namespace:
 
 def export_checkpoint(checkpoint: str, out: str, *, prior: str | None = None, onnx: bool = True) -> dict:
     """Rebuild the actor of ``checkpoint`` (CPU, one env) and export it; -> export.json's content."""
-    from dexmani_warp.rl.build import GUIDED, build_from_checkpoint
+    from dexmani_warp.registry import guided_methods
+    from dexmani_warp.rl.build import build_from_checkpoint
     from dexmani_warp.rl.deploy import deployment_module, dummy_inputs, export_mlp_policy, export_policy
     from dexmani_warp.rl.residual_actor import ResidualActor
 
@@ -67,7 +68,7 @@ def export_checkpoint(checkpoint: str, out: str, *, prior: str | None = None, on
         "task": cfg.task,
         "hand": cfg.hand,
         "method": cfg.method,
-        "guidance": cfg.guidance if cfg.method in GUIDED else None,
+        "guidance": cfg.guidance if cfg.method in guided_methods() else None,
         "inputs": inputs,
         "actions": int(built.env.num_actions),
         "files": {k: os.path.basename(v) for k, v in paths.items()},

@@ -27,30 +27,21 @@ from pathlib import Path
 import numpy as np
 
 from dexmani_warp.atomic import atomic_path, atomic_write_json, atomic_write_text
+from dexmani_warp.hands.registry import BUILTIN, TRANSFER_HANDS
+from dexmani_warp.registry import guided_methods, method_names, methods, task_names, tasks
 
 LEAP = "leap"
-TASK_NAMES = {"cap": "Unscrew Cap", "rotate": "Rotate Object", "faucet": "Turn Faucet"}
-HAND_NAMES = {"leap": "LEAP", "shadow": "Shadow Hand", "allegro": "Allegro Hand", "xhand": "XHand"}
-METHOD_NAMES = {
-    ("ppo", None): "PPO",
-    ("vt", None): "VT Pretraining",
-    ("vtm", None): "VTM",
-    ("vta", None): "VTA",
-    ("vta-e", "energy"): "VTA-E",
-    ("dexmani", "energy"): "DexMani",
+# labels from the registries (dexmani_warp.registry, dexmani_warp.hands.registry)
+TASK_NAMES = {t.name: t.label for t in tasks()}
+HAND_NAMES = {name: h.label or name for name, h in BUILTIN.items()}
+# a row is (method, guidance mode): the guided methods' rows are their energy runs
+METHOD_NAMES = {(m.name, "energy" if m.guided else None): m.label for m in methods()} | {
     ("dexmani", "zero"): "Zero Guidance",
     ("dexmani", "shuffled"): "Context-Shuffled",
     ("dexmani", "greedy-m"): "Greedy-M",
 }
-T1_ROWS = [
-    ("ppo", None),
-    ("vt", None),
-    ("vtm", None),
-    ("vta", None),
-    ("vta-e", "energy"),
-    ("dexmani", "energy"),
-]
-T2_ROWS = [("ppo", None), ("vtm", None), ("vta-e", "energy"), ("dexmani", "energy")]
+T1_ROWS = [(m, "energy" if m in guided_methods() else None) for m in method_names(table="table1")]
+T2_ROWS = [(m, "energy" if m in guided_methods() else None) for m in method_names(table="table2")]
 T3_ROWS = [("dexmani", "zero"), ("dexmani", "shuffled"), ("dexmani", "greedy-m"), ("dexmani", "energy")]
 DECISIVE = [("ppo", None), ("dexmani", "energy"), ("dexmani", "zero"), ("dexmani", "shuffled")]
 QUALITY = (("tci", "TCI", 2), ("ldlj", "LDLJ", 1), ("sparc", "SPARC", 1))
@@ -128,7 +119,7 @@ class Run:
 
 
 def _guidance(method: str, guidance: str | None) -> str | None:
-    return (guidance or "energy") if method in ("dexmani", "vta-e") else None
+    return (guidance or "energy") if method in guided_methods() else None
 
 
 def read_curve(path: Path) -> list[dict]:
@@ -268,7 +259,7 @@ def success_table(tid: str, title: str, runs, policy: str, columns, rows, seeds:
 
 def quality_table(runs, policy: str, seeds: int) -> dict:
     cols = [
-        (t, m, f"{TASK_NAMES[t]} {lab}", nd) for t in ("cap", "rotate", "faucet") for m, lab, nd in QUALITY
+        (t, m, f"{TASK_NAMES[t]} {lab}", nd) for t in task_names(table="table4") for m, lab, nd in QUALITY
     ]
     rows = []
     for key in T1_ROWS:
@@ -562,15 +553,17 @@ def plot_landscape(run: Run, land: dict, path: Path) -> None:
 def build(results: Path, out: Path, json_path: Path, figdir: Path, tag: str, policy: str, seeds: int) -> dict:
     runs = collect(results, tag)
     t1_cols = [
-        (t, LEAP, s, f"{TASK_NAMES[t]} {s}") for t in ("cap", "rotate", "faucet") for s in ("seen", "unseen")
+        (t, LEAP, s, f"{TASK_NAMES[t]} {s}") for t in task_names(table="table1") for s in ("seen", "unseen")
     ]
     t2_cols = [
         (t, h, s, f"{HAND_NAMES[h]} {s}")
-        for t in ("cap",)
-        for h in ("shadow", "allegro", "xhand")
+        for t in task_names(table="table2")
+        for h in TRANSFER_HANDS
         for s in ("seen", "unseen")
     ]
-    t3_cols = [(t, LEAP, s, f"{TASK_NAMES[t]} {s}") for t in ("cap", "faucet") for s in ("seen", "unseen")]
+    t3_cols = [
+        (t, LEAP, s, f"{TASK_NAMES[t]} {s}") for t in task_names(table="table3") for s in ("seen", "unseen")
+    ]
     tables = [
         success_table(
             "table1",

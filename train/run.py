@@ -39,7 +39,8 @@ import torch
 from dexmani_warp.atomic import atomic_write_bytes
 from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
 from dexmani_warp.dist_info import DistInfo
-from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, Built, build, make_task_env, wrap_eval_env
+from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
+from dexmani_warp.rl.build import BuildCfg, Built, build, make_task_env, wrap_eval_env
 from dexmani_warp.runs import QUEUE_FILES, OutputError, check_output, check_writable, claim_output
 
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
@@ -55,11 +56,11 @@ RUN_FILES = dict(
 
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", choices=("cap", "rotate", "faucet"), default="cap")
+    p.add_argument("--task", choices=task_names(), default="cap")
     p.add_argument("--hand", default="leap", help="leap | allegro | shadow | xhand | path to a hand .usda")
     p.add_argument(
         "--method",
-        choices=METHODS,
+        choices=method_names(),
         default=None,
         help=f"training method (default: {DEFAULT_METHOD}; without --method and without its shipped prior "
         "the run falls back to ppo and says so)",
@@ -68,7 +69,8 @@ def _parser() -> argparse.ArgumentParser:
         "--guidance",
         choices=GUIDANCE_MODES,
         default=None,
-        help="bias of the residual methods dexmani / vta-e (default: energy; an error for other methods)",
+        help=f"bias of the residual methods {' / '.join(guided_methods())} (default: energy; an error for "
+        "other methods)",
     )
     p.add_argument(
         "--prior",
@@ -199,20 +201,19 @@ def resolve_method(args: argparse.Namespace) -> tuple[str, str, str | None]:
     Without ``--method`` (and ``--prior``) a missing shipped DexMani prior falls back to ppo with a message.
     """
     from dexmani_warp.prior.frozen import default_prior_path
-    from dexmani_warp.rl.methods import PRIOR_VARIANT
 
     method = args.method or DEFAULT_METHOD
-    if args.guidance is not None and method not in GUIDED:
+    if args.guidance is not None and method not in guided_methods():
         raise SystemExit(
-            f"--guidance {args.guidance}: only the residual methods {', '.join(GUIDED)} use a guidance bias "
-            f"(got --method {method})"
+            f"--guidance {args.guidance}: only the residual methods {', '.join(guided_methods())} use a "
+            f"guidance bias (got --method {method})"
         )
     guidance = args.guidance or "energy"
-    if method == "ppo":
+    variant = method_spec(method).prior
+    if variant is None:
         if args.prior is not None:
-            raise SystemExit(f"--prior {args.prior}: --method ppo uses no prior")
+            raise SystemExit(f"--prior {args.prior}: --method {method} uses no prior")
         return method, guidance, None
-    variant = PRIOR_VARIANT[method]
     if args.prior is not None:
         if not os.path.isfile(args.prior):
             raise SystemExit(f"--prior {args.prior}: no such file (a frozen prior of variant {variant!r})")
@@ -303,7 +304,7 @@ def resumed_cfg(ckpt: str, args: argparse.Namespace, given: set[str], **changes)
         if field == "prior" and rec["prior"] and not os.path.isfile(rec["prior"]) and now:
             rec["prior"] = now  # the recorded file moved: the given one stands in (its variant is checked)
             continue
-        if field == "guidance" and rec["method"] not in GUIDED:
+        if field == "guidance" and rec["method"] not in guided_methods():
             raise SystemExit(
                 f"--resume: {ckpt} was trained with --method {rec['method']}, which uses no guidance; "
                 f"the command line gives --guidance {now}"
@@ -386,7 +387,7 @@ def plan_run(args: argparse.Namespace, dist: DistInfo, given: set[str] | frozens
         task=args.task,
         hand=args.hand,
         method=method,
-        guidance=guidance if method in GUIDED else "energy",
+        guidance=guidance if method in guided_methods() else "energy",
         prior=prior_path,
         preset=preset,
         num_envs=args.num_envs,
@@ -412,7 +413,7 @@ def plan_run(args: argparse.Namespace, dist: DistInfo, given: set[str] | frozens
 
 def run_tag(method: str, guidance: str) -> str:
     """method[-guidance]: the method part of a run's default folder name."""
-    return f"{method}-{guidance}" if method in GUIDED and guidance != "energy" else method
+    return f"{method}-{guidance}" if method in guided_methods() and guidance != "energy" else method
 
 
 def _plan_resume(args, dist, given, device: str, iterations: int, compiled: bool) -> RunPlan:
@@ -431,7 +432,7 @@ def _plan_resume(args, dist, given, device: str, iterations: int, compiled: bool
     for field, _ in RECORDED:  # the checkpoint's settings are what this run trains with (and records)
         value = getattr(cfg, field)
         setattr(args, field, list(value) if isinstance(value, list) else value)
-    if cfg.method not in GUIDED:
+    if cfg.method not in guided_methods():
         args.guidance = None
     return RunPlan(args, dist, cfg, iterations, out, run_tag(cfg.method, cfg.guidance))
 
@@ -461,13 +462,12 @@ def preflight(plan: RunPlan):
 
 def load_prior(cfg: BuildCfg):
     """The frozen prior of ``cfg`` on its device (None for ppo); a SystemExit line if it cannot be used."""
-    if cfg.method == "ppo":
+    if method_spec(cfg.method).prior is None:
         return None
     from dexmani_warp.prior.frozen import load_frozen_prior
-    from dexmani_warp.rl.methods import PRIOR_VARIANT
 
     try:
-        return load_frozen_prior(cfg.prior, expect_variant=PRIOR_VARIANT[cfg.method], device=cfg.device)
+        return load_frozen_prior(cfg.prior, expect_variant=method_spec(cfg.method).prior, device=cfg.device)
     except (OSError, ValueError) as err:
         raise SystemExit(f"[run] --prior: {err}") from None
 
@@ -491,7 +491,7 @@ def check_assets(cfg: BuildCfg, splits: tuple[str, ...]) -> None:
     where = f"--objects-root {root}" if root else "the shipped objects"
     for split in splits:
         try:
-            entries = load_manifest(cfg.task, split, root)
+            entries = load_manifest(task_spec(cfg.task).objects, split, root)
         except (OSError, ValueError) as err:
             fix = (
                 f"; write them with: python -m dexmani_warp.objects.build --out {root} --no-docs, or add "
@@ -686,7 +686,7 @@ def evaluate_run(plan: RunPlan, built: Built) -> dict:
     cfg = plan.cfg
     results["method"] = {
         "method": cfg.method,
-        "guidance": cfg.guidance if cfg.method in GUIDED else None,
+        "guidance": cfg.guidance if cfg.method in guided_methods() else None,
         "prior": cfg.prior,
     }
     atomic_write(os.path.join(plan.out, "eval.json"), json.dumps(results, indent=1))

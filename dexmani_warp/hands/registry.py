@@ -59,6 +59,8 @@ class HandMeta:
     tactile: dict[str, tuple[str, ...]] = field(default_factory=dict)
     default_q: dict[str, float] = field(default_factory=dict)
     description: str = ""
+    # the hand's name in reports and tables ("Shadow Hand"); "" = its registry name
+    label: str = ""
 
     @property
     def urdf_path(self) -> str:
@@ -84,6 +86,7 @@ LEAP = HandMeta(
     kd=0.1,
     armature=1e-3,
     description="LEAP Hand v1 (right), 16 DoF, menagerie gains kp 3 N·m/rad",
+    label="LEAP",
 )
 
 ALLEGRO = HandMeta(
@@ -100,6 +103,7 @@ ALLEGRO = HandMeta(
     armature=1e-3,
     effort=0.7,
     description="Allegro Hand v4 (right), 16 DoF; kp 3 N·m/rad, effort 0.7 N·m (motor stall torque)",
+    label="Allegro Hand",
 )
 
 SHADOW = HandMeta(
@@ -134,6 +138,7 @@ SHADOW = HandMeta(
         j: 0.05 for j in ("FFJ2", "FFJ1", "MFJ2", "MFJ1", "RFJ2", "RFJ1", "LFJ5", "LFJ2", "LFJ1", "THJ4")
     },
     description="Shadow Dexterous Hand E3M5 (right), 24 joints (J1 not coupled), wrist kp 30, fingers kp 5",
+    label="Shadow Hand",
 )
 
 XHAND = HandMeta(
@@ -161,9 +166,12 @@ XHAND = HandMeta(
     kd=0.1,
     armature=1e-3,
     description="XHand1 (right, Robotera), 12 DoF; kp 3 N·m/rad, URDF effort limits (1.1 / 0.4 N·m)",
+    label="XHand",
 )
 
 BUILTIN: dict[str, HandMeta] = {h.name: h for h in (LEAP, ALLEGRO, SHADOW, XHAND)}
+#: the hands of the paper's cross-hand transfer (Table 2), in its column order
+TRANSFER_HANDS = (SHADOW.name, ALLEGRO.name, XHAND.name)
 
 
 def builtin(name: str) -> HandMeta:

@@ -46,11 +46,12 @@ import numpy as np
 import trimesh
 
 from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
+from dexmani_warp.registry import object_keys
 
 from . import caps, faucets
 from . import shapes as S
 from .manifest import ManifestEntry, entry_from_spec, manifest_path, read_manifest, write_manifest
-from .spec import SPLITS, TASKS, JointSpec, ObjectSpec
+from .spec import SPLITS, JointSpec, ObjectSpec
 
 MAX_PIECE_VERTICES = 48  # coacd decimates each piece to this (Newton's hull limit is 64)
 NAME_RE = re.compile(r"^[a-z0-9][a-z0-9_\-]*$")
@@ -523,8 +524,9 @@ def add_objects(paths: list[str | Path], opts: AddOptions) -> list[tuple[Manifes
 
     from dexmani_warp.atomic import atomic_write_text
 
-    if opts.task not in TASKS or opts.split not in SPLITS:
-        raise AddError(f"--task {opts.task} --split {opts.split}: expected one of {TASKS} and {SPLITS}")
+    keys = object_keys()
+    if opts.task not in keys or opts.split not in SPLITS:
+        raise AddError(f"--task {opts.task} --split {opts.split}: expected one of {keys} and {SPLITS}")
     _check_numbers(opts)
     paths = [Path(p) for p in paths]
     existing = _existing(opts)
@@ -582,7 +584,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("meshes", nargs="+", metavar="MESH", help="mesh files (OBJ, STL, PLY, GLB, ...)")
-    ap.add_argument("--task", required=True, choices=TASKS)
+    ap.add_argument("--task", required=True, choices=object_keys())
     ap.add_argument("--split", required=True, choices=SPLITS)
     ap.add_argument("--objects-root", required=True, type=Path, help="objects folder (made if missing)")
     g = ap.add_mutually_exclusive_group()

@@ -15,10 +15,11 @@ from tqdm import tqdm
 
 from dexmani_warp.atomic import atomic_replace_block
 from dexmani_warp.cli import run_main
+from dexmani_warp.registry import object_keys
 
 from . import caps, faucets, rotate
 from .manifest import ASSETS_ROOT, ManifestEntry, entry_from_spec, manifest_path, write_manifest
-from .spec import SPLITS, TASKS, ObjectSpec
+from .spec import SPLITS, ObjectSpec
 from .usd import write_object_usd
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "objects.md"
@@ -39,7 +40,7 @@ def build(out: Path = ASSETS_ROOT, cache_dir: Path = CACHE, progress: bool = Tru
     dup = {n for n in names if names.count(n) > 1}
     if dup:
         raise ValueError(f"object names must be unique, duplicated: {sorted(dup)}")
-    manifests: dict = {(t, s): [] for t in TASKS for s in SPLITS}
+    manifests: dict = {(t, s): [] for t in object_keys() for s in SPLITS}
     for spec in tqdm(specs, desc="objects", disable=not progress):
         rel = f"{spec.task}/{spec.split}/{spec.name}.usda"
         write_object_usd(spec, out / rel)
@@ -64,7 +65,7 @@ def _fmt_joint(e: ManifestEntry) -> str:
 def render_catalogue(manifests: dict) -> str:
     """Markdown tables of every object (one per task and split)."""
     lines = []
-    for task in TASKS:
+    for task in object_keys():
         for split in SPLITS:
             entries = manifests[(task, split)]
             lines += [f"### {task} / {split} ({len(entries)})", ""]

@@ -12,9 +12,10 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dexmani_warp.atomic import atomic_write_text
+from dexmani_warp.registry import object_keys
 
 from .shapes import extents
-from .spec import SPLITS, TASKS, ObjectSpec
+from .spec import SPLITS, ObjectSpec
 
 FORMAT_VERSION = 1
 # $DEXMANI_ASSETS (an assets_usd folder) overrides the repository copy, as for hands (non-editable installs).
@@ -143,7 +144,7 @@ def read_manifest(path: Path) -> list[ManifestEntry]:
 
 
 def _check_task_split(task: str, split: str) -> None:
-    if task not in TASKS:
-        raise ValueError(f"task: expected one of {TASKS}, got {task!r}")
+    if task not in object_keys():
+        raise ValueError(f"task: expected one of {object_keys()}, got {task!r}")
     if split not in SPLITS:
         raise ValueError(f"split: expected one of {SPLITS}, got {split!r}")

@@ -10,9 +10,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from dexmani_warp.registry import object_keys
+
 from .shapes import Part
 
-TASKS = ("cap", "rotate", "faucet")
+# ObjectSpec.task is an object catalogue key: the `objects` of a registered task (dexmani_warp.registry)
 SPLITS = ("seen", "unseen")
 
 
@@ -70,8 +72,8 @@ class ObjectSpec:
     params: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        if self.task not in TASKS:
-            raise ValueError(f"ObjectSpec.task: expected one of {TASKS}, got {self.task!r}")
+        if self.task not in object_keys():
+            raise ValueError(f"ObjectSpec.task: expected one of {object_keys()}, got {self.task!r}")
         if self.split not in SPLITS:
             raise ValueError(f"ObjectSpec.split: expected one of {SPLITS}, got {self.split!r}")
         if not self.body_parts:

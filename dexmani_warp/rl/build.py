@@ -15,11 +15,10 @@ import dataclasses
 import os
 from dataclasses import dataclass, field
 
+from dexmani_warp.registry import method_names, method_spec
+
 from .ppo import PPOCfg, ppo_preset
 from .runner import DexOnPolicyRunner, read_checkpoint
-
-METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")  # = methods.METHODS (tests/rl check it)
-GUIDED = ("dexmani", "vta-e")  # residual methods: the guidance mode applies
 
 
 @dataclass
@@ -28,7 +27,7 @@ class BuildCfg:
 
     task: str = "cap"  # cap | rotate | faucet
     hand: str = "leap"  # built-in hand name or a hand .usda path
-    method: str = "ppo"  # one of METHODS
+    method: str = "ppo"  # a registered method (dexmani_warp.registry.method_names())
     guidance: str = "energy"  # bias mode of the residual methods (energy | zero | shuffled | greedy-m)
     prior: str | None = None  # frozen prior file (None for ppo)
     preset: str = "cpu"  # rl/ppo.py preset: paper | throughput | cpu
@@ -50,9 +49,9 @@ class BuildCfg:
     run_name: str = ""
 
     def __post_init__(self) -> None:
-        if self.method not in METHODS:
-            raise ValueError(f"method: expected one of {METHODS}, got {self.method!r}")
-        if self.method != "ppo" and not self.prior:
+        if self.method not in method_names():
+            raise ValueError(f"method: expected one of {method_names()}, got {self.method!r}")
+        if method_spec(self.method).prior is not None and not self.prior:
             raise ValueError(f"method {self.method!r}: needs a frozen prior file (BuildCfg.prior)")
         if self.protocol_settings is None:
             from dexmani_warp.tasks.cfg import protocol_settings
@@ -135,15 +134,16 @@ def wrap_for_method(cfg: BuildCfg, env, prior=None):
     around it with the frozen prior of the method's variant (``prior``, else loaded from ``cfg.prior``).
     """
     preset = cfg.ppo()
-    if cfg.method == "ppo":
+    variant = method_spec(cfg.method).prior
+    if variant is None:  # no prior, no wrapper: PPO on the task observation
         return env, preset.to_runner_cfg(run_name=cfg.run_name)
     from dexmani_warp.prior.frozen import load_frozen_prior
 
     from .guidance import GuidanceConfig
-    from .methods import PRIOR_VARIANT, MethodConfig, build_method
+    from .methods import MethodConfig, build_method
 
     if prior is None:
-        prior = load_frozen_prior(cfg.prior, expect_variant=PRIOR_VARIANT[cfg.method], device=env.device)
+        prior = load_frozen_prior(cfg.prior, expect_variant=variant, device=env.device)
     if cfg.compile_encoder:
         prior.compile_encoder()
     mcfg = MethodConfig(
@@ -190,7 +190,7 @@ def build_from_checkpoint(path, *, num_envs: int = 1, device: str = "cpu", **cha
     cfg = checkpoint_build_cfg(
         path, infos, num_envs=num_envs, device=device, compile_encoder=False, **changes
     )
-    if cfg.method != "ppo" and not os.path.isfile(cfg.prior):
+    if method_spec(cfg.method).prior is not None and not os.path.isfile(cfg.prior):
         raise FileNotFoundError(
             f"{path}: its frozen prior {cfg.prior} does not exist (moved? pass its new path as the prior)"
         )

@@ -9,6 +9,9 @@
 | vta-e | vta-e | residual: base(z, obs), res(.., h(q), a0, b) | energy over human-pose changes |
 | dexmani | dexmani | residual: base(z, obs), res(.., m_t, a0, b) | energy over manipulability changes |
 
+The methods and their facts (prior variant, guided or not, manipulation input) are the entries of
+``dexmani_warp.registry`` (``method_spec``); this module turns an entry into a wrapper and an actor.
+
 Ablations (``MethodConfig.guidance.mode``) apply to the residual methods: energy / zero / shuffled / greedy-m.
 PPO hyper-parameters come from ``rl/ppo.py`` (default preset ``paper``: the supplement's table), identical
 for every method.
@@ -18,14 +21,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from dexmani_warp.registry import method_names, method_spec
+
 from .candidate_kinematics import CandidateKinematics
 from .guidance import Guidance, GuidanceConfig
 from .ppo import PPOCfg, ppo_preset
 from .residual_actor import ResidualActor
 from .wrappers import MethodEnv, WrapperConfig
-
-METHODS = ("ppo", "vt", "vtm", "vta", "vta-e", "dexmani")
-PRIOR_VARIANT = {"vt": "vt", "vtm": "vtm", "vta": "vta", "vta-e": "vta-e", "dexmani": "dexmani"}
 
 
 @dataclass
@@ -46,7 +48,7 @@ class MethodConfig:
 
 
 def _check_prior(name: str, prior) -> None:
-    want = PRIOR_VARIANT.get(name)
+    want = method_spec(name).prior
     if want is None:
         return
     if prior is None:
@@ -60,24 +62,25 @@ def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, came
     """-> (MethodEnv, runner_cfg dict for ``rsl_rl.runners.OnPolicyRunner``).
 
     Args:
-        name: one of METHODS.
+        name: a registered method (``dexmani_warp.registry.method_names()``).
         env: task env (``dexmani_warp.tasks.make_env``) on its device.
         prior: ``FrozenPrior`` of the method's variant (None for ppo).
         cfg: MethodConfig (defaults: paper PPO settings, sigma_a 0.1, b_max 0.1, lambda_R 0.5).
         camera: override the RobotCamera (default: built from env.model at the prior's image size).
         retarget: override the robot->human retargeting (default: ``FingertipRetarget.from_env(env)``).
     """
-    if name not in METHODS:
-        raise ValueError(f"method {name!r}: must be one of {METHODS}")
+    if name not in method_names():
+        raise ValueError(f"method {name!r}: must be one of {method_names()}")
+    spec = method_spec(name)
     cfg = cfg or MethodConfig()
     _check_prior(name, prior)
-    residual = name in ("dexmani", "vta-e")
-    uses_human = name in ("vta", "vta-e")
+    residual = spec.guided
+    uses_human = spec.manip == "human"
     if uses_human and retarget is None:
         from .retarget import FingertipRetarget
 
         retarget = FingertipRetarget.from_env(env)
-    if name != "ppo" and camera is None:
+    if spec.prior is not None and camera is None:
         from .vision import CameraConfig, RobotCamera
 
         cam_cfg = cfg.camera or CameraConfig()
@@ -85,9 +88,9 @@ def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, came
     wcfg = WrapperConfig(
         residual=residual,
         lam_r=cfg.lam_r,
-        use_encoder=name != "ppo",
+        use_encoder=spec.prior is not None,
         encode_every=cfg.encode_every,
-        manip="human" if uses_human else ("m_t" if name == "dexmani" else None),
+        manip=spec.manip,
         guidance=residual,
     )
     wenv = MethodEnv(env, wcfg, prior=prior, camera=camera, retarget=retarget)
@@ -96,7 +99,7 @@ def build_method(name: str, env, prior, cfg: MethodConfig | None = None, *, came
     base_groups = (["z"] if wcfg.use_encoder else []) + [wcfg.policy_group]
     if residual:
         gcfg = cfg.guidance
-        if name == "vta-e":
+        if uses_human:  # the guidance scores changes of the same descriptor the policy sees
             gcfg = GuidanceConfig(**{**gcfg.__dict__, "descriptor": "human_action"})
         guidance = Guidance(
             gcfg,

@@ -13,26 +13,25 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
-from dexmani_warp.tasks import TASKS, SimCfg, task_cfg
+from dexmani_warp.tasks import SimCfg, task_cfg, task_names
 
+from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.interop import init_warp
 from dexmani_warp.raycast import BatchedRaycaster, box_half_extents
 from dexmani_warp.rl.candidate_kinematics import find_body_per_world
 from dexmani_warp.rl.vision import CameraConfig, look_at_quat
 
-HANDS = ("leap", "allegro", "shadow", "xhand")
+HANDS = tuple(BUILTIN)
 S = 40
 TIE = 1e-5  # m: two shapes hit at the same distance
 
 
 def _scene(task: str, hand: str, sim: SimCfg | None = None, device: str = "cpu"):
     """The task's Newton model (2 worlds, no solver) and its state at the initial joint positions."""
-    from dexmani_warp.tasks.rotate_object import RotateObjectEnv
-    from dexmani_warp.tasks.turn_faucet import TurnFaucetEnv
-    from dexmani_warp.tasks.unscrew_cap import UnscrewCapEnv
+    from dexmani_warp.registry import load, task_spec
 
     init_warp()
-    cls = {"cap": UnscrewCapEnv, "rotate": RotateObjectEnv, "faucet": TurnFaucetEnv}[task]
+    cls = load(task_spec(task).env)
     cfg = task_cfg(task, hand=hand, num_envs=2, device=device, **({"sim": sim} if sim else {}))
     scene = cls._build_scene(SimpleNamespace(cfg=cfg))  # the scene builder needs only the config
     model = scene.model
@@ -121,7 +120,7 @@ def _assert_same_image(ref: dict, got: dict, label: str) -> None:
 
 
 @pytest.mark.parametrize("hand", HANDS)
-@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("task", task_names())
 def test_same_image_as_sensor_camera(task, hand):
     scene, model, state = _scene(task, hand)
     cams = _cameras(scene, model, state)

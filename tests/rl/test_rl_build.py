@@ -2,13 +2,15 @@
 
 import pytest
 
-from dexmani_warp.rl import methods
-from dexmani_warp.rl.build import GUIDED, METHODS, BuildCfg, checkpoint_build_cfg
+from dexmani_warp.registry import method_names
+from dexmani_warp.rl.build import BuildCfg, checkpoint_build_cfg
 
 
-def test_methods_match_the_method_table():
-    assert METHODS == methods.METHODS  # rl/build.py keeps its own copy to stay import-light
-    assert set(GUIDED) == {m for m in METHODS if m in ("dexmani", "vta-e")}
+def test_every_registered_method_is_a_build_method():
+    for m in method_names():
+        BuildCfg(method=m, prior="p.pt")  # accepted (a prior file is given to every method)
+    with pytest.raises(ValueError, match="method: expected one of"):
+        BuildCfg(method="nope")
 
 
 def test_round_trip_and_preset_overrides():

@@ -6,8 +6,9 @@ from rl_fake_env import FakeRotationEnv
 from rl_priors import tiny_frozen_prior
 from rsl_rl.runners import OnPolicyRunner
 
+from dexmani_warp.registry import method_names, method_spec
 from dexmani_warp.rl.guidance import GuidanceConfig
-from dexmani_warp.rl.methods import METHODS, PRIOR_VARIANT, MethodConfig, build_method
+from dexmani_warp.rl.methods import MethodConfig, build_method
 from dexmani_warp.rl.ppo import ppo_preset
 
 SMALL = ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hidden=[32, 32])
@@ -16,7 +17,8 @@ SMALL = ppo_preset("cpu", num_steps_per_env=4, actor_hidden=[32, 32], critic_hid
 def _train(model, method, mode="energy", tmp_path=None):
     torch.manual_seed(0)
     env = FakeRotationEnv(model)
-    prior = tiny_frozen_prior(PRIOR_VARIANT[method]) if method in PRIOR_VARIANT else None
+    variant = method_spec(method).prior
+    prior = tiny_frozen_prior(variant) if variant is not None else None
     wenv, cfg = build_method(method, env, prior, MethodConfig(ppo=SMALL, guidance=GuidanceConfig(mode=mode)))
     runner = OnPolicyRunner(wenv, cfg, log_dir=str(tmp_path) if tmp_path else None, device="cpu")
     before = [p.detach().clone() for p in runner.alg.actor.parameters()]
@@ -27,7 +29,7 @@ def _train(model, method, mode="energy", tmp_path=None):
     return wenv, runner
 
 
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", method_names())
 def test_two_iterations_every_method(allegro_model, method, tmp_path):
     wenv, runner = _train(allegro_model, method, tmp_path=tmp_path)
     obs = wenv.get_observations()

@@ -47,9 +47,9 @@ def test_dexmani_trains_two_iterations_on_the_real_env(env):
 def test_each_method_sees_the_papers_inputs(env, method):
     """PPO: proprioception + tactile (+ last action); VT/VTM add z; VTA adds h(q); the residual methods add
     their descriptor (m_t for DexMani, h(q) for VTA-E), a0 and b in the residual. m_t reaches DexMani only."""
-    from dexmani_warp.rl.methods import METHODS
+    from dexmani_warp.registry import method_names
 
-    assert method in METHODS
+    assert method in method_names()
     D = env.num_actions
     prior = None if method == "ppo" else tiny_frozen_prior({"vta-e": "vta-e"}.get(method, method))
     wenv, rcfg = build_method(method, env, prior, MethodConfig())

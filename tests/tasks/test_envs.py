@@ -3,12 +3,12 @@
 import pytest
 import torch
 
-HANDS = ("leap", "allegro", "shadow", "xhand")
-TASKS = ("cap", "rotate", "faucet")
+from dexmani_warp.hands.registry import BUILTIN
+from dexmani_warp.registry import task_names
 
 
-@pytest.mark.parametrize("task", TASKS)
-@pytest.mark.parametrize("hand", HANDS)
+@pytest.mark.parametrize("task", task_names())
+@pytest.mark.parametrize("hand", list(BUILTIN))
 def test_build_and_step(env_factory, task, hand):
     env = env_factory(task, hand)
     n, d = env.num_envs, env.num_actions
