@@ -88,7 +88,8 @@ def test_a_folder_without_its_checkpoint_is_read_with_its_command(tmp_path):
     (run / "curve.json").write_text(json.dumps(CURVE))
     out = tmp_path / "o"
     cmd = (
-        "python train/run.py --task cap --hand leap --method ppo --num-envs 256 --iterations 15 --device cuda "
+        "python train/run.py --task cap --hand leap --method ppo --num-envs 256 --iterations 15 "
+        "--device cuda "
         "--no-eval --protocol paper --env hand_drive=asset"
     )
     assert TR.main([str(run), "--out", str(out), "--device-name", "NVIDIA H200", "--command", cmd]) == 0
