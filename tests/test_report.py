@@ -218,3 +218,14 @@ def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_p
     assert "do not compare at one budget" in md and "**Reading.** Zero guidance is ahead." in md
     with pytest.raises(SystemExit, match="--reading .*: no such file"):
         REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2", "--reading", str(tmp_path / "x")])
+
+
+def test_the_decisive_table_has_the_papers_numbers_beside_ours(tmp_path):
+    res = tmp_path / "results"
+    _run(res, "cap", "leap", "dexmani", "zero", 0, [(0.3, 0.3)])
+    out = tmp_path / "r.md"
+    assert REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2"]) == 0
+    md = out.read_text()
+    assert "| PPO | not run | not run | 11.8 ± 2.1 | 5.0 ± 1.9 |" in md  # Table 1
+    zero = "| Zero Guidance | 30.0 (1 of 3 seeds) [30.0] | 30.0 (1 of 3 seeds) [30.0] | 18.6 | 9.4 |"
+    assert zero in md  # Table 3: means only

@@ -305,11 +305,14 @@ def table_markdown(t: dict) -> list[str]:
 # ---- decisive comparison and the per-run list --------------------------------------------------------------
 def decisive(runs, policy: str, seeds: int) -> dict:
     """PPO, DexMani, DexMani-zero, -shuffled on LEAP + cap, with DexMani's lead over PPO and zero guidance."""
-    rows = {}
+    rows, paper = {}, {}
     for key in DECISIVE:
         rows[METHOD_NAMES[key]] = {
             s: cell(runs, policy, "cap", LEAP, key, s, "success_rate", 100.0) for s in ("seen", "unseen")
         }
+        # the paper's cap seen / unseen: Table 1 (mean ± std) for its methods, Table 3 (means) for ablations
+        tid = "table1" if key in PAPER["table1"] else "table3"
+        paper[METHOD_NAMES[key]] = _paper_cells(PAPER[tid][key], 2, 0, tid == "table1")
     training = {}  # per method: trained env-steps and the last chunk's contact figures, over its runs
     for key in DECISIVE:
         mine = [r for r in runs if (r.task, r.hand, r.key) == ("cap", LEAP, key) and r.evaluation is not None]
@@ -340,7 +343,10 @@ def decisive(runs, policy: str, seeds: int) -> dict:
                 "behind_beyond_spread": -diff > spread,
                 "seeds": [a["n"], b["n"]],
             }
-    return {"rows": rows, "leads": leads, "seeds": seeds, "training": training, "equal_budget": equal_budget}
+    return {
+        "rows": rows, "paper": paper, "leads": leads, "seeds": seeds, "training": training,
+        "equal_budget": equal_budget,
+    }  # fmt: skip
 
 
 def decisive_markdown(d: dict) -> list[str]:
@@ -348,10 +354,11 @@ def decisive_markdown(d: dict) -> list[str]:
         "### The decisive comparison (LEAP + Unscrew Cap, success rate %)",
         "",
         "Per training seed in brackets. DexMani's lead counts only when it is larger than the sum of the two "
-        "standard deviations over seeds.",
+        "standard deviations over seeds. Paper: Table 1 for PPO and DexMani (mean ± std over its evaluation "
+        "seeds), Table 3 for the ablations (means); 200 worlds, its training length not stated.",
         "",
-        "| Method | Seen | Unseen |",
-        "|---|---|---|",
+        "| Method | Seen | Unseen | Paper seen | Paper unseen |",
+        "|---|---|---|---|---|",
     ]
     for label, cells in d["rows"].items():
         row = []
@@ -359,6 +366,7 @@ def decisive_markdown(d: dict) -> list[str]:
             c = cells[s]
             per = ", ".join(f"{v:.1f}" for v in c["per_seed"].values())
             row.append(_fmt(c, 1, d["seeds"]) + (f" [{per}]" if per else ""))
+        row += [_fmt(c, 1) for c in d.get("paper", {}).get(label, [None, None])]
         lines.append(f"| {label} | " + " | ".join(row) + " |")
     lines += ["", "| DexMani minus | Seen | Unseen |", "|---|---|---|"]
     for other in ("PPO", "Zero Guidance"):
