@@ -213,8 +213,8 @@ def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_p
     md = out.read_text()
     assert "--eval-tag 10x2 --reading" in md.splitlines()[2]  # the command that regenerates the page
     assert "| Zero Guidance | -20.0 (spread 0.0: behind, beyond the spread) |" in md
-    assert "| PPO | 5,000, 9,000 | — | — |" in md
-    assert "| DexMani | 5,000 | 0.90 | 20.0 % |" in md  # the one run whose curve has the columns
+    assert "| PPO | 5,000, 9,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | — | — |" in md
+    assert "| DexMani | 5,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | 0.90 | 20.0 % |" in md
     assert "do not compare at one budget" in md and "**Reading.** Zero guidance is ahead." in md
     with pytest.raises(SystemExit, match="--reading .*: no such file"):
         REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2", "--reading", str(tmp_path / "x")])

@@ -319,6 +319,8 @@ def decisive(runs, policy: str, seeds: int) -> dict:
         last = [r.curve[-1] for r in mine if r.curve]
         training[METHOD_NAMES[key]] = {
             "env_steps": sorted({int(r.evaluation["run"].get("env_steps") or 0) for r in mine}),
+            # execution quality on the seen split (Table 4's metrics), mean ± std over training seeds
+            **{m: cell(runs, policy, "cap", LEAP, key, "seen", m) for m, _, _ in QUALITY},
             **{
                 k: float(np.mean(v)) if (v := [c[k] for c in last if c.get(k) is not None]) else None
                 for k in CONTACT_COLUMNS
@@ -387,19 +389,22 @@ def decisive_markdown(d: dict) -> list[str]:
     if any(t["env_steps"] for t in training.values()):
         lines += [
             "",
-            "Training, per method over its evaluated runs: the env-steps they trained, and from the last "
-            "chunk of their curves the sensed contacts per state and the share of states with two or more "
-            "(where the guidance can speak).",
+            "Per method over its evaluated runs: the env-steps they trained, TCI / LDLJ / SPARC on the seen "
+            "caps (docs/evaluation.md), and from the last chunk of their curves the sensed contacts per "
+            "state and the share of states with two or more (where the guidance can speak).",
             "",
-            "| Method | Trained env-steps | Sensed contacts per state | States with ≥ 2 contacts |",
-            "|---|---|---|---|",
+            "| Method | Trained env-steps | "
+            + " | ".join(label for _, label, _ in QUALITY)
+            + " | Sensed contacts per state | States with ≥ 2 contacts |",
+            "|---|---|" + "---|" * len(QUALITY) + "---|---|",
         ]
         for label, t in training.items():
             steps = ", ".join(f"{v / 1e6:.2f} M" if v >= 100_000 else f"{v:,}" for v in t["env_steps"])
             steps = steps or "not run"
             cps, two = t.get("contacts_per_state"), t.get("two_contact_share")
+            quality = " | ".join(_fmt(t.get(m), nd) for m, _, nd in QUALITY)
             lines.append(
-                f"| {label} | {steps} | {'—' if cps is None else f'{cps:.2f}'} | "
+                f"| {label} | {steps} | {quality} | {'—' if cps is None else f'{cps:.2f}'} | "
                 f"{'—' if two is None else f'{100 * two:.1f} %'} |"
             )
         if not d.get("equal_budget", True):
