@@ -385,23 +385,23 @@ def task_overrides(
     (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``,
     ``sim.control_hz=20``); later items win. ``settings``: the protocol's recorded settings (a
     checkpoint's), instead of ``PROTOCOLS[protocol]``. ``sim``: ``--sim`` strings, applied over the
-    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``rl.ppo.ppo_overrides``), skipped
-    here."""
+    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``rl.ppo.ppo_overrides``) and
+    ``guidance.*`` the guidance's (``rl.guidance.guidance_overrides``), skipped here."""
     from dataclasses import fields, replace
 
     groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg, "sim": SimCfg}
     out, sub = {}, {"reset": {}, "obs": {}, "sim": {}}
     for key, text in merged_settings(items, protocol, settings).items():
         grp, _, name = key.rpartition(".")
-        if grp == "ppo":
+        if grp in ("ppo", "guidance"):  # rl.ppo.ppo_overrides / rl.guidance.guidance_overrides
             continue
         cls = groups.get(grp)
         types = {f.name: f.type for f in fields(cls)} if cls else {}
         if name not in types or types[name] not in ("bool", "int", "float", "str", "float | None"):
             allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float", "str")]
             raise ValueError(
-                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.* for "
-                "ResetCfg, ObsCfg, SimCfg and the PPO baseline)"
+                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.*, "
+                "guidance.* for ResetCfg, ObsCfg, SimCfg, the PPO baseline and the guidance)"
             )
         value = parse_field(f"--env {key}", text, types[name], f"{cls.__name__}.{name}")
         if not grp and name in ("task", "hand", "num_envs", "device", "seed"):

@@ -411,3 +411,11 @@ def test_preflight_names_the_bad_file_before_building_anything(tmp_path, monkeyp
     hand.write_text("#usda 1.0\n(\n  garbage\n")
     with pytest.raises(SystemExit, match=rf"--hand {hand}: {hand}:3:\d+: "):
         run.main([*base, "--hand", str(hand), "--out", str(tmp_path / "h")])
+
+
+def test_a_bad_guidance_entry_is_refused_before_anything_is_built(tmp_path):
+    run = _load()
+    argv = ["--method", "dexmani", *TINY, "--out", str(tmp_path / "r"), "--no-eval"]
+    with pytest.raises(SystemExit, match=r"guidance.min_gap=-1.*must be >= 0|min_gap: must be >= 0"):
+        run.main([*argv, "--env", "guidance.min_gap=-1"])
+    assert not (tmp_path / "r").exists()

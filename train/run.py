@@ -454,6 +454,8 @@ def preflight(plan: RunPlan):
             raise SystemExit(f"[run] {err}") from None
     try:
         cfg.env_overrides()  # parses --sim
+        if method_spec(cfg.method).guided:
+            cfg.guidance_cfg()  # parses the guidance.* entries
     except ValueError as err:
         raise SystemExit(f"[run] {err}") from None
     check_assets(cfg, ("seen",) if args.no_eval else ("seen", "unseen"))  # the splits this run loads

@@ -72,6 +72,14 @@ class BuildCfg:
         _, proto = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
         return ppo_preset(self.preset, **{**proto, **self.ppo_overrides})
 
+    def guidance_cfg(self):
+        """GuidanceConfig of the guided methods: --guidance, --seed, then the protocol's and --env
+        ``guidance.*`` entries (``guidance_overrides``)."""
+        from .guidance import GuidanceConfig, guidance_overrides
+
+        extra = guidance_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
+        return GuidanceConfig(mode=self.guidance, seed=self.seed, **extra)
+
     @property
     def envs(self) -> int:
         return self.num_envs or self.ppo().num_envs
@@ -139,7 +147,6 @@ def wrap_for_method(cfg: BuildCfg, env, prior=None):
         return env, preset.to_runner_cfg(run_name=cfg.run_name)
     from dexmani_warp.prior.frozen import load_frozen_prior
 
-    from .guidance import GuidanceConfig
     from .methods import MethodConfig, build_method
 
     if prior is None:
@@ -148,7 +155,7 @@ def wrap_for_method(cfg: BuildCfg, env, prior=None):
         prior.compile_encoder()
     mcfg = MethodConfig(
         ppo=preset,
-        guidance=GuidanceConfig(mode=cfg.guidance, seed=cfg.seed),
+        guidance=cfg.guidance_cfg(),
         run_name=cfg.run_name,
         encode_every=cfg.encode_every,
     )

@@ -7,7 +7,8 @@ Per control step and env, with the base action a0 [N,A] in [-1,1]:
 3. J at the evaluation point from the candidate-kinematics kernel; m(a), v_hat(a), valid from
    ``candidate_manipulability_change`` (contact positions p + J u, current contact set)
 4. score S(a) (mode below); a* = argmin over valid candidates;  b = sg(clip_{b_max}(a* - a0))
-5. b = 0 where no candidate is valid or fewer than ``min_contacts`` fingers touch.
+5. b = 0 where no candidate is valid or fewer than ``min_contacts`` fingers touch, or (``min_gap`` > 0)
+   where a* scores less than ``min_gap`` below a0: the bias speaks only where the ranking is decisive.
 
 Modes (each changes only the bias, never the observation or the policy):
   ``energy``    S = E_theta(v_hat | z, m_t, d)            (DexMani; VTA-E with human-action descriptors)
@@ -56,6 +57,11 @@ class GuidanceConfig:
     # (docs/findings/2026-12-22_guidance-signal.md)
     displacement: str = "local"
     local_travel: float = 0.002  # [m] fingertip travel of a local candidate (human windows: about 2 mm)
+    # b = 0 unless S(a0) - S(a*) >= min_gap (score units: the prior's energy, or greedy-m's d^T M^-1 d):
+    # where the nine candidates score nearly alike the bias is noise to the residual (zero guidance led
+    # DexMani and shuffled context at 0.59 M env-steps, docs/findings/2026-12-22_decisive-comparison.md);
+    # 0 is the paper's rule, a bias wherever a candidate is valid
+    min_gap: float = 0.0
     seed: int = 0  # the guidance draws from its own generator, so the mode never shifts the policy's RNG
 
     def __post_init__(self) -> None:
@@ -70,6 +76,40 @@ class GuidanceConfig:
         for name in ("num_candidates", "sigma_a", "b_max", "local_travel"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"GuidanceConfig.{name}: must be > 0, got {getattr(self, name)}")
+        if not self.min_gap >= 0:
+            raise ValueError(f"GuidanceConfig.min_gap: must be >= 0, got {self.min_gap}")
+
+
+# GuidanceConfig fields that ``--env guidance.FIELD=VALUE`` sets; the mode, descriptor and seed come from the
+# run's --guidance, --method and --seed
+OVERRIDABLE = (
+    "num_candidates", "sigma_a", "b_max", "min_contacts", "displacement", "local_travel", "min_gap"
+)  # fmt: skip
+
+
+def guidance_overrides(
+    items: list[str] | tuple[str, ...] = (), protocol: str = "default", settings: dict | None = None
+) -> dict:
+    """GuidanceConfig field overrides from the ``guidance.*`` entries of the protocol's settings and of
+    ``items`` (``guidance.min_gap=0.05``, ``guidance.displacement=target``); a ValueError names a bad one."""
+    from dataclasses import fields
+
+    from dexmani_warp.tasks.cfg import merged_settings, parse_field
+
+    types = {f.name: f.type for f in fields(GuidanceConfig)}
+    out = {}
+    for key, text in merged_settings(items, protocol, settings).items():
+        grp, _, name = key.rpartition(".")
+        if grp != "guidance":
+            continue
+        if name not in OVERRIDABLE:
+            raise ValueError(
+                f"--env {key}={text}: unknown guidance setting (guidance.*: {list(OVERRIDABLE)})"
+            )
+        out[name] = parse_field(f"--env {key}", text, types[name], f"GuidanceConfig.{name}")
+    if out:
+        GuidanceConfig(**out)  # the field checks, naming the field
+    return out
 
 
 @dataclass
@@ -288,6 +328,9 @@ class Guidance:
         index = score.argmin(-1)
         a_star = cand.gather(1, index[:, None, None].expand(n, 1, a))[:, 0]
         has = valid.any(-1)
+        if self.cfg.min_gap > 0:  # a0's score is +inf where a0 is invalid: any valid a* is decisive then
+            best = score.gather(1, index[:, None])[:, 0]
+            has = has & (score[:, 0] - best >= self.cfg.min_gap)
         b = torch.where(has[:, None], (a_star - a0).clamp(-self.cfg.b_max, self.cfg.b_max), 0.0)
         return GuidanceOutput(b, cand, score, valid, v_hat, index, has)
 

@@ -121,3 +121,37 @@ def test_local_displacement_moves_the_largest_touching_tip_by_local_travel(env):
     assert not torch.allclose(v_t, v_l)
     with pytest.raises(ValueError, match="GuidanceConfig.displacement"):
         GuidanceConfig(displacement="far")
+
+
+def test_min_gap_silences_the_bias_where_the_ranking_is_not_decisive(env):
+    ctx, a0 = _ctx(env), torch.rand(env.num_envs, 16) * 1.6 - 0.8
+    free = _guidance(env, sigma_a=0.3)(ctx, a0)  # the same generator seed: the same candidates below
+    best = free.score.gather(1, free.index[:, None])[:, 0]
+    gap = free.score[:, 0] - best  # how far a* scores below a0, per env
+    assert free.has_guidance.all() and (gap > 0).all()
+    cut = float(gap.median())
+    gated = _guidance(env, sigma_a=0.3, min_gap=cut)(ctx, a0)
+    torch.testing.assert_close(gated.candidates, free.candidates)
+    keep = gap >= cut
+    assert torch.equal(gated.has_guidance, keep) and 0 < int(keep.sum()) < env.num_envs
+    assert gated.b[~keep].abs().max() == 0
+    torch.testing.assert_close(gated.b[keep], free.b[keep])
+
+
+def test_guidance_settings_from_env_entries():
+    from dexmani_warp.rl.build import BuildCfg
+    from dexmani_warp.rl.guidance import guidance_overrides
+
+    items = ["guidance.min_gap=0.05", "guidance.displacement=target", "reset.joint_noise=0"]
+    assert guidance_overrides(items) == {"min_gap": 0.05, "displacement": "target"}
+    cfg = BuildCfg(
+        task="cap", hand="leap", method="dexmani", prior="p.pt", env=["guidance.num_candidates=4"], seed=3
+    )
+    g = cfg.guidance_cfg()
+    assert (g.num_candidates, g.seed, g.mode, g.min_gap) == (4, 3, "energy", 0.0)
+    with pytest.raises(ValueError, match=r"guidance.mode=zero: unknown guidance setting"):
+        guidance_overrides(["guidance.mode=zero"])  # --guidance sets the mode
+    with pytest.raises(ValueError, match="GuidanceConfig.min_gap: must be >= 0"):
+        guidance_overrides(["guidance.min_gap=-1"])
+    with pytest.raises(ValueError, match="not a valid int for GuidanceConfig.num_candidates"):
+        guidance_overrides(["guidance.num_candidates=many"])
