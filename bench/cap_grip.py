@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, run_main
 
 
 def main(argv=None) -> None:
@@ -28,7 +28,7 @@ def main(argv=None) -> None:
         help="SimCfg override sets, one row each ('' = defaults)",
     )
     p.add_argument("--seconds", type=float, default=1.0, help="sweep duration [s]")
-    p.add_argument("--device", default="cpu")
+    add_device(p, "cpu")
     a = p.parse_args(argv)
     import warp as wp
 

@@ -1,10 +1,10 @@
 """Peak contacts and constraint rows per world, for sizing ``SimCfg.nconmax`` / ``njmax`` from measured peaks
 rather than guesses.
 
-    python bench/contact_peaks.py --device cpu --envs 64 --steps 30          # every hand and task
-    python bench/contact_peaks.py --hands leap --tasks cap --envs 8192 --steps 50   # one pair on the GPU
+    python bench/contact_peaks.py --device cpu --num-envs 64 --steps 30          # every hand and task
+    python bench/contact_peaks.py --hands leap --tasks cap --num-envs 8192 --steps 50   # one pair on the GPU
 
-Each hand x task runs ``--envs`` worlds for ``--steps`` control steps under one of three action streams:
+Each hand x task runs ``--num-envs`` worlds for ``--steps`` control steps under one of three action streams:
 uniform random joint targets, new every step (``violent``: fingers slam into the object), low-pass filtered
 random targets (``smooth``, bench/dt_accuracy.py's) or N(0, 0.8) clipped to [-1, 1], new every step (``ppo0``:
 PPO's first policy, init std 0.8; the most rows this bench has seen). After every control
@@ -23,7 +23,7 @@ import sys
 import numpy as np
 import torch
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, add_num_envs, run_main
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -62,10 +62,10 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--hands", nargs="+", default=list(BUILTIN), choices=tuple(BUILTIN))
     p.add_argument("--tasks", nargs="+", default=list(task_names()), choices=task_names())
-    p.add_argument("--envs", type=int, default=64)
+    add_num_envs(p, 64, aliases=("--envs",))
     p.add_argument("--steps", type=int, default=30, help="control steps per hand x task")
     p.add_argument("--actions", choices=("violent", "smooth", "ppo0"), default="violent")
-    p.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    add_device(p, resolve=True)
     p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
@@ -73,14 +73,15 @@ def main(argv=None) -> None:
 
     sim = sim_cfg_from_strings(a.sim)
     name = torch.cuda.get_device_name(a.device) if a.device.startswith("cuda") else "CPU"
-    print(f"device: {name} | {a.envs} worlds x {a.steps} control steps, {a.actions} actions | SimCfg {a.sim}")
+    n, steps = a.num_envs, a.steps
+    print(f"device: {name} | {n} worlds x {steps} control steps, {a.actions} actions | SimCfg {a.sim}")
     print(
         f"| hand | task | contacts mean | p99 | max (nconmax {sim.nconmax}) | rows mean | p99 | "
         f"max (njmax {sim.njmax}) | over njmax |\n|---|---|---|---|---|---|---|---|---|"
     )
     for hand in a.hands:
         for task in a.tasks:
-            r = peaks(task, hand, a.envs, a.steps, a.actions, a.device, sim)
+            r = peaks(task, hand, a.num_envs, a.steps, a.actions, a.device, sim)
             c, j = r["contacts"], r["rows"]
             print(
                 f"| {hand} | {task} | {c.mean():.1f} | {np.percentile(c, 99):.0f} | {c.max()} | "

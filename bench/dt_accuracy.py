@@ -25,7 +25,7 @@ import time
 
 import torch
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, add_num_envs, run_main
 from dexmani_warp.registry import task_names
 
 
@@ -67,7 +67,7 @@ def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="cap", choices=task_names())
     p.add_argument("--hand", default="leap")
-    p.add_argument("--num-envs", type=int, default=64)
+    add_num_envs(p, 64)
     p.add_argument("--steps", type=int, default=100, help="control steps (20 Hz)")
     p.add_argument("--dts", type=float, nargs="+", default=[120, 240, 480], help="physics rates [Hz] to test")
     p.add_argument("--ref", type=float, default=960, help="reference physics rate [Hz]")
@@ -80,7 +80,7 @@ def main(argv=None) -> None:
         "the dt check of another contact model against itself",
     )
     p.add_argument("--quick", action="store_true", help="N=4, 30 steps, dts 120 240 vs 480 (CPU)")
-    p.add_argument("--device", default=None)
+    add_device(p)
     a = p.parse_args(argv)
     torch.set_num_threads(1)
     if a.quick:

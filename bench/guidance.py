@@ -2,13 +2,13 @@
 cost (camera render, frame history, frozen encoder), and seconds per rsl_rl iteration of PPO, DexMani and VT.
 
     python bench/guidance.py --vision-envs 8192 --iterations 2 --steps 10 --sensor --json runs/gpu/vision.json
-    python bench/guidance.py --device cpu --envs 4 --steps 1 --vision-envs 2 --iterations 1 --iter-envs 2 \\
-        --preset cpu                                                                   # CPU smoke run
+    python bench/guidance.py --device cpu --num-envs 4 --steps 1 --vision-envs 2 --iterations 1 \\
+        --iter-envs 2 --preset cpu                                                     # CPU smoke run
 
 Prints the device, the configuration and per-part milliseconds (CUDA events, medians over --steps; CPU: wall
 time). Parts:
 
-- guidance (--envs): the three launches of Algorithm 1 and the whole step, with a host-sync check on CUDA.
+- guidance (--num-envs): the three launches of Algorithm 1 and the whole step, with a host-sync check on CUDA.
 - vision (--vision-envs): the camera's render per backend (raycast: fused trace + shade, replayed as one
   graph; its G-buffer trace and shading alone; SensorCamera with --sensor), the frame history push against
   the shift it replaced, and the frozen encoder per call as it ran before (float normalisation,
@@ -68,7 +68,7 @@ def bench_guidance(args, device, run, out: dict) -> None:
     model = b.finalize(device=str(device))  # FK / J need only the (world-independent) joint tree
     kin = CandidateKinematics.from_instance(model, inst)
     prior, src = _prior(args.prior, "dexmani", device)
-    N, D, K = args.envs, spec.num_dofs, args.candidates
+    N, D, K = args.num_envs, spec.num_dofs, args.candidates
     g = torch.Generator(device=device).manual_seed(0)
     lo = torch.tensor(spec.joint_lower, device=device)
     hi = torch.tensor(spec.joint_upper, device=device)
@@ -472,14 +472,16 @@ def _versions(device) -> dict:
 
 
 def main(argv=None) -> None:
+    from dexmani_warp.cli import add_device, add_num_envs
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     cuda = torch.cuda.is_available()
-    ap.add_argument("--envs", type=int, default=8192, help="envs for the guidance benchmark (0 = skip)")
+    add_num_envs(ap, 8192, "of the guidance benchmark (0 = skip)", aliases=("--envs",))
     ap.add_argument("--candidates", type=int, default=8, help="K perturbed candidates (+ a0)")
     ap.add_argument("--hand", default="leap")
     ap.add_argument("--task", default="cap", help="task of the vision and iteration benchmarks")
     ap.add_argument("--prior", default=None, help="frozen DexMani prior .pt (default: shipped, else random)")
-    ap.add_argument("--device", default="cuda" if cuda else "cpu")
+    add_device(ap, resolve=True)
     ap.add_argument("--steps", type=int, default=20, help="timed repetitions (median reported)")
     ap.add_argument("--vision-envs", type=int, default=0, help="envs for the vision benchmark (0 = skip)")
     ap.add_argument("--sensor", action="store_true", help="also time the SensorCamera backend (before)")
@@ -542,7 +544,7 @@ def main(argv=None) -> None:
     if args.vision_envs > 0:  # made outside inference mode: the iteration runs use it too
         priors["dexmani"], src = _prior(args.prior, "dexmani", device)
     with torch.inference_mode():
-        if args.envs > 0:
+        if args.num_envs > 0:
             bench_guidance(args, device, run, out)
         if args.vision_envs > 0:
             bench_vision(args, device, run, env, priors["dexmani"], src, out)

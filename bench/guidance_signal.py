@@ -55,6 +55,7 @@ import numpy as np
 import torch
 from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
+from dexmani_warp.cli import add_device, add_seed
 from dexmani_warp.prior.frozen import file_sha256
 from dexmani_warp.registry import task_names, task_spec
 
@@ -305,8 +306,8 @@ def main(argv=None) -> int:
     ap.add_argument("--k-steps", type=int, default=1, help="control steps each candidate is held")
     ap.add_argument("--local-travel", type=float, default=0.002,
                     help="fingertip travel of the local candidate model [m] (0.002)")  # fmt: skip
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    add_seed(ap)
+    add_device(ap, resolve=True)
     ap.add_argument("--json", default=None, help="write the figures here")
     ap.add_argument("--states-out", default=None, help="write the used states' arrays here (.npz)")
     args = ap.parse_args(argv)

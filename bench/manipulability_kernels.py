@@ -24,7 +24,7 @@ import warp as wp
 from dexmani_warp.kernels.manipulability import candidate_manipulability_kernel, vec6f
 from tqdm import tqdm
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, run_main
 from dexmani_warp.interop import default_device, init_warp, normalize_device, warp_stream
 from dexmani_warp.manipulability import candidate_manipulability_change, contact_manipulability
 
@@ -140,7 +140,7 @@ def bench_config(B: int, K: int, D: int, device: torch.device, iters: int, warmu
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--device", default=None, help="torch device (default: cuda if available, else cpu)")
+    add_device(ap)
     ap.add_argument("--B", type=int, nargs="+", default=None, help="env counts (default 1024 8192)")
     ap.add_argument("--K", type=int, default=9, help="candidates per env (nominal + 8), default 9")
     ap.add_argument("--D", type=int, nargs="+", default=None, help="joint counts (default 16 24)")

@@ -3,7 +3,7 @@
 ``FrozenPrior.encode`` (B envs) + ``FrozenPrior.energy`` (B x K candidates).
 
     python bench/prior.py                       # default preset, GPU if present, 8192 envs x 9 candidates
-    python bench/prior.py --preset paper --envs 2048
+    python bench/prior.py --preset paper --num-envs 2048
     python bench/prior.py --tiny                # CPU smoke run (small sizes)
 
 Uses random dataset-shaped batches (dexmani_warp.prior.synthetic), so it needs no recordings.
@@ -19,7 +19,7 @@ import time
 
 import torch
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, add_num_envs, run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.frozen import FrozenPrior
 from dexmani_warp.prior.model import PriorModel
@@ -116,10 +116,10 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--preset", choices=PRESETS, default="default")
     p.add_argument("--variant", choices=VARIANTS, default="dexmani")
-    p.add_argument("--device", default="auto")
+    add_device(p, "auto")
     p.add_argument("--batch-size", type=int, default=None, help="pretraining batch (preset default)")
     p.add_argument("--windows", type=int, default=84_000, help="training windows per epoch (for time/epoch)")
-    p.add_argument("--envs", type=int, default=8192)
+    add_num_envs(p, 8192, "of the RL-side encode / energy timing", aliases=("--envs",))
     p.add_argument("--candidates", type=int, default=9)
     p.add_argument("--steps", type=int, default=10, help="timed training steps")
     p.add_argument("--reps", type=int, default=20, help="timed RL-side calls")
@@ -133,7 +133,7 @@ def main(argv=None) -> int:
     over = {"batch_size": a.batch_size} if a.batch_size else {}
     if a.tiny:
         over.update(batch_size=8, image_size=32)
-        a.envs, a.steps, a.reps, a.windows = 16, 2, 2, 64
+        a.num_envs, a.steps, a.reps, a.windows = 16, 2, 2, 64
     cfg = make_config(a.preset, a.variant, **over)
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU"
     print(f"device: {device} ({name}), torch {torch.__version__}, compile {a.compile}")
@@ -160,10 +160,10 @@ def main(argv=None) -> int:
         f"train: {r['params_m']:.2f} M params, {1e3 * r['step_s']:.1f} ms/step, {r['epoch_s']:.1f} s/epoch "
         f"({a.windows} windows), {r['epochs_in_15min']} epochs in 15 min, peak {r['peak_train_gib']:.2f} GiB"
     )
-    r.update(bench_rl(cfg, device, a.envs, a.candidates, a.reps, a.compile))
+    r.update(bench_rl(cfg, device, a.num_envs, a.candidates, a.reps, a.compile))
     print(
-        f"rl: encode {a.envs} envs {r['encode_ms']:.2f} ms"
-        + (f", energy {a.envs}x{a.candidates} {r['energy_ms']:.2f} ms" if "energy_ms" in r else "")
+        f"rl: encode {a.num_envs} envs {r['encode_ms']:.2f} ms"
+        + (f", energy {a.num_envs}x{a.candidates} {r['energy_ms']:.2f} ms" if "energy_ms" in r else "")
         + f", peak {r['peak_rl_gib']:.2f} GiB"
     )
     if a.json:

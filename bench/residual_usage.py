@@ -1,8 +1,9 @@
 """Does a trained residual policy use the guidance bias b? A probe of a DexMani (or VTA-E) checkpoint.
 
-    python bench/residual_usage.py runs/cap_leap_dexmani/checkpoint.pt --envs 64 --steps 40 --json use.json
+    python bench/residual_usage.py runs/cap_leap_dexmani/checkpoint.pt --num-envs 64 --steps 40 \\
+        --json use.json
 
-Runs the checkpoint's mean action for ``--steps`` control steps on ``--envs`` worlds (its recorded task
+Runs the checkpoint's mean action for ``--steps`` control steps on ``--num-envs`` worlds (its recorded task
 settings), and at every step with a bias (b != 0) measures, per state:
 
 - ``db_gain``: ||∂μ_r/∂b|| (Frobenius norm of the residual mean's Jacobian with respect to its b input,
@@ -24,6 +25,8 @@ import sys
 
 import torch
 from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
+
+from dexmani_warp.cli import add_device, add_num_envs
 
 FIGURES = (
     "db_gain", "da0_gain", "cos_correction_b", "cos_correction_b_zeroed", "bias_norm", "correction_norm"
@@ -87,14 +90,14 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("checkpoint", help="a DexMani / VTA-E checkpoint.pt of train/run.py (or its run folder)")
-    ap.add_argument("--envs", type=int, default=64, help="worlds (64)")
+    add_num_envs(ap, 64, aliases=("--envs",))
     ap.add_argument("--steps", type=int, default=40, help="control steps probed (40)")
-    ap.add_argument("--device", default="cpu")
+    add_device(ap, "cpu")
     ap.add_argument("--json", default=None, help="write the figures here")
     a = ap.parse_args(argv)
     path = os.path.join(a.checkpoint, "checkpoint.pt") if os.path.isdir(a.checkpoint) else a.checkpoint
     torch.set_num_threads(max(1, min(4, torch.get_num_threads())))
-    res = probe(path, a.envs, a.steps, a.device)
+    res = probe(path, a.num_envs, a.steps, a.device)
     res = {"checkpoint": path, "device": a.device, "settings": vars(a), **res}
     for k in FIGURES:
         r = res[k]

@@ -1,8 +1,8 @@
 """Where a control step of a task env goes: each part timed alone (CUDA-event medians, graph-replayed on GPU).
 
     python bench/sim_profile.py                          # LEAP + cap, 8192 envs, CUDA
-    python bench/sim_profile.py --hand shadow --envs 4096
-    python bench/sim_profile.py --device cpu --envs 2 --steps 2   # CPU smoke run
+    python bench/sim_profile.py --hand shadow --num-envs 4096
+    python bench/sim_profile.py --device cpu --num-envs 2 --steps 2   # CPU smoke run
     python bench/sim_profile.py --sim contact_gap=0.01 iterations=20   # SimCfg overrides (field=value)
 
 Parts: one collision pass (``CollisionPipeline.collide``), one MuJoCo-Warp substep (``solver.step``), the
@@ -31,7 +31,7 @@ import torch
 from contact_peaks import world_contacts  # sibling modules (this folder is on sys.path when run as a script)
 from timing import host_syncs, median_ms
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, add_num_envs, run_main
 
 
 def _graph(fn, device):
@@ -52,9 +52,9 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", default="cap")
     ap.add_argument("--hand", default="leap")
-    ap.add_argument("--envs", type=int, default=8192)
+    add_num_envs(ap, 8192, aliases=("--envs",))
     ap.add_argument("--steps", type=int, default=10, help="timed repetitions per part (median reported)")
-    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    add_device(ap, resolve=True)
     ap.add_argument(
         "--trace",
         default="",
@@ -70,9 +70,9 @@ def main(argv=None) -> None:
     from dexmani_warp.interop import normalize_device
 
     device = normalize_device(a.device)
-    env = make_env(a.task, a.hand, a.envs, str(device), sim=sim_cfg_from_strings(a.sim))
+    env = make_env(a.task, a.hand, a.num_envs, str(device), sim=sim_cfg_from_strings(a.sim))
     gen = torch.Generator(device=device).manual_seed(0)
-    acts = [torch.rand(a.envs, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
+    acts = [torch.rand(a.num_envs, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
     counter = itertools.count()
 
     def act():  # new random targets every step: with one fixed target the fingers settle and get cheap
@@ -109,10 +109,12 @@ def main(argv=None) -> None:
         ("full env.step", lambda: env.step(act()), 0),
     ]
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else "CPU"
-    print(f"device: {name} | task={a.task} hand={a.hand} envs={a.envs} dt=1/{round(1 / dt)} substeps={sub}")
+    print(
+        f"device: {name} | task={a.task} hand={a.hand} envs={a.num_envs} dt=1/{round(1 / dt)} substeps={sub}"
+    )
     sim = env.cfg.sim
     print(f"SimCfg: {sim}")
-    print(f"rigid contacts in the last step: {n_contacts} ({n_contacts / a.envs:.1f} per world)")
+    print(f"rigid contacts in the last step: {n_contacts} ({n_contacts / a.num_envs:.1f} per world)")
     if rows is not None:
         print(
             f"per world: contacts mean {contacts.mean():.1f} max {contacts.max()} (nconmax {sim.nconmax}); "
@@ -135,7 +137,7 @@ def main(argv=None) -> None:
     niter, pairs = [], []  # over 5 more steps: narrow-phase work and what each world's solver needed
     for _ in range(5):
         env.step(act())
-        pairs.append(int(env._pipe.broad_phase_pair_count.numpy()[0]) / a.envs)
+        pairs.append(int(env._pipe.broad_phase_pair_count.numpy()[0]) / a.num_envs)
         if hasattr(env.solver, "mjw_data"):
             niter.append(env.solver.mjw_data.solver_niter.numpy().copy())
     print(f"broad-phase pairs to the narrow phase: {np.mean(pairs):.1f} per world (last substep of 5 steps)")

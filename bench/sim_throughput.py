@@ -36,7 +36,7 @@ from dataclasses import asdict
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, run_main
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -135,7 +135,7 @@ def main(argv=None) -> None:
     )
     p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
     p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
-    p.add_argument("--device", default=None, help="default: cuda when available")
+    add_device(p)
     p.add_argument(
         "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)"
     )

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import results as R
+from dexmani_warp.cli import add_device
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -117,10 +118,16 @@ DT_KEYS = {
 }
 
 
+def int_arg(argv: list[str], *flags: str) -> int:
+    """The int after the first of ``flags`` (a flag and its older aliases) that ``argv`` holds."""
+    flag = next(f for f in flags if f in argv)
+    return int(argv[argv.index(flag) + 1])
+
+
 def parse_dt(step: Step, text: str, folder: Path, args) -> list[dict]:
     ref_line = next(ln for ln in text.splitlines() if ln.startswith("reference: SimCfg("))
     ref = simcfg_from_repr(ref_line)
-    envs, steps = (int(step.argv[step.argv.index(k) + 1]) for k in ("--num-envs", "--steps"))
+    envs, steps = int_arg(step.argv, "--num-envs"), int_arg(step.argv, "--steps")
     out = []
     for t in parse_table(text):
         label = str(t["dt / settings"])
@@ -139,7 +146,7 @@ PART = re.compile(r"^(\S.*?)\s{2,}([\d.]+)\s+(\d+)\s+([\d.]+)\s*$")
 
 
 def parse_profile(step: Step, text: str, folder: Path, args) -> list[dict]:
-    row = {"hand": "leap", "task": "cap", "num_envs": int(step.argv[step.argv.index("--envs") + 1])}
+    row = {"hand": "leap", "task": "cap", "num_envs": int_arg(step.argv, "--num-envs", "--envs")}
     row["sim"] = list(args.sim)
     pats = {
         r"per world: contacts mean ([\d.]+) max (\d+) .*constraint rows mean ([\d.]+) max (\d+)": (
@@ -199,7 +206,7 @@ SPLIT = re.compile(r"^      (\S.*?)\s{2,}(-?[\d.]+) s(?: \((\d+) calls\))?")
 
 def parse_guidance(step: Step, text: str, folder: Path, args) -> list[dict]:
     rows, section, last = [], None, None
-    envs = {"guidance": "--envs", "vision": "--vision-envs", "iteration": "--iter-envs"}
+    envs = {"guidance": ("--num-envs", "--envs"), "vision": ("--vision-envs",), "iteration": ("--iter-envs",)}
     for line in text.splitlines():
         head = line.split(" ", 1)[0]
         if head in envs:
@@ -207,7 +214,7 @@ def parse_guidance(step: Step, text: str, folder: Path, args) -> list[dict]:
             continue
         if section is None:
             continue
-        n = int(step.argv[step.argv.index(envs[section]) + 1])
+        n = int_arg(step.argv, *envs[section])
         m = RUN.match(line)
         if m:
             info = m[3]
@@ -306,7 +313,7 @@ def parse_prior(step: Step, text: str, folder: Path, args) -> list[dict]:
             "epoch_s": j["epoch_s"],
             "epochs_in_15min": j["epochs_in_15min"],
             "peak_train_gib": j["peak_train_gib"],
-            "envs": int(step.argv[step.argv.index("--envs") + 1]),
+            "envs": int_arg(step.argv, "--num-envs", "--envs"),
             "encode_ms": j["encode_ms"],
             "energy_ms": j.get("energy_ms"),
             "peak_rl_gib": j["peak_rl_gib"],
@@ -474,9 +481,9 @@ def steps_of(preset: str, a) -> list[Step]:
             if t != "cap"  # cap: in the hand loop above
         ]
         peaks = (
-            ["--envs", "2", "--steps", "3", "--hands", "leap", "--tasks", "cap"]
+            ["--num-envs", "2", "--steps", "3", "--hands", "leap", "--tasks", "cap"]
             if tiny
-            else ["--envs", "1024", "--steps", "30"]
+            else ["--num-envs", "1024", "--steps", "30"]
         )
         out.append(
             Step(
@@ -505,11 +512,11 @@ def steps_of(preset: str, a) -> list[Step]:
             )
         ]
     if preset == "profile":
-        prof = ["--envs", "2", "--steps", "1"] if tiny else ["--envs", "8192", "--steps", "10"]
+        prof = ["--num-envs", "2", "--steps", "1"] if tiny else ["--num-envs", "8192", "--steps", "10"]
         trace = [] if tiny else ["--trace", "{folder}/trace.json"]
         g = (
             [
-                "--envs",
+                "--num-envs",
                 "4",
                 "--steps",
                 "1",
@@ -526,7 +533,7 @@ def steps_of(preset: str, a) -> list[Step]:
             ]
             if tiny
             else [
-                "--envs",
+                "--num-envs",
                 "8192",
                 "--steps",
                 "10",
@@ -563,7 +570,7 @@ def steps_of(preset: str, a) -> list[Step]:
                 "prior_encode",
                 "prior_cost",
                 "prior pretraining step and encoder cost, eager encoder",
-                ["bench/prior.py", *prior, "--json", "--envs", "16" if tiny else "8192", *dev],
+                ["bench/prior.py", *prior, "--json", "--num-envs", "16" if tiny else "8192", *dev],
                 parse_prior,
             ),
         ]
@@ -583,7 +590,7 @@ def steps_of(preset: str, a) -> list[Step]:
                     "prior_encode_compiled",
                     "prior_cost",
                     "prior pretraining step and encoder cost, compiled encoder",
-                    ["bench/prior.py", *prior, "--json", "--compile", "--envs", "8192", *dev],
+                    ["bench/prior.py", *prior, "--json", "--compile", "--num-envs", "8192", *dev],
                     parse_prior,
                 )
             )
@@ -772,7 +779,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("preset", choices=(*PRESETS, "all"), help="which steps to run (all: every preset in turn)")
     p.add_argument("--out", default=None, help="run folder (default: results/<date>_<gpu>_<preset> here)")
-    p.add_argument("--device", default=None, help="cuda | cuda:N | cpu (default: cuda when torch sees one)")
+    add_device(p)
     p.add_argument(
         "--tiny", action="store_true", help="smoke-test sizes (a few worlds and steps), e.g. on a CPU"
     )

@@ -1,4 +1,4 @@
-"""Error reporting shared by every command: one line naming the file or value, no traceback.
+"""What every command shares: one-line errors, quiet start-up and the common flags.
 
 Every ``__main__`` of the project ends in ``sys.exit(run_main(main))``. An exception that escapes ``main``
 is printed as ``<prog>: error: <first line of its message>`` on stderr and the exit status is 1;
@@ -6,6 +6,10 @@ is printed as ``<prog>: error: <first line of its message>`` on stderr and the e
 project's errors already name the file, field or value (``RecordingFormatError``, manifest and prior
 readers, ``read_checkpoint``), so the one line is enough to act on. ``SystemExit`` (argparse, explicit
 refusals) passes through unchanged; Ctrl-C exits with 130 and the word "interrupted".
+
+The flags several commands take are declared here, each with one name, one help text and one default:
+``add_device`` (``--device``), ``add_num_envs`` (``--num-envs``, the world count; a command's older name
+stays an alias) and ``add_seed`` (``--seed``).
 """
 
 from __future__ import annotations
@@ -17,6 +21,68 @@ import sys
 from collections.abc import Callable, Sequence
 
 DEBUG_FLAG = "--debug"
+#: the start of every ``--device`` help text
+DEVICE_HELP = "cpu | cuda | cuda:N"
+#: the start of every ``--num-envs`` help text
+NUM_ENVS_HELP = "parallel worlds"
+
+
+def _join(text: str, extra: str) -> str:
+    return f"{text}; {extra}" if extra else text
+
+
+def cuda_when_available() -> str:
+    """``"cuda"`` when torch sees a GPU, else ``"cpu"``."""
+    import torch
+
+    return "cuda" if torch.cuda.is_available() else "cpu"
+
+
+def add_device(
+    parser: argparse.ArgumentParser,
+    default: str | None = None,
+    *,
+    resolve: bool = False,
+    help_extra: str = "",
+) -> None:
+    """Declare ``--device`` (cpu | cuda | cuda:N).
+
+    ``default=None``: the command picks CUDA when available (the parsed value is None, or with ``resolve``
+    already ``"cuda"`` / ``"cpu"``); ``"auto"``: the value ``auto`` means the same; another string is the
+    command's own default (e.g. ``"cpu"``). ``help_extra`` is appended to the shared help text.
+    """
+    if default is None:
+        choices, when = DEVICE_HELP, "default: cuda when available"
+        default = cuda_when_available() if resolve else None
+    elif default == "auto":
+        choices, when = f"{DEVICE_HELP} | auto", "default auto: cuda when available"
+    else:
+        choices, when = DEVICE_HELP, f"default: {default}"
+    help_text = f"{choices} ({when})"
+    parser.add_argument("--device", default=default, help=_join(help_text, help_extra))
+
+
+def add_num_envs(
+    parser: argparse.ArgumentParser,
+    default: int | None,
+    help_extra: str = "",
+    aliases: Sequence[str] = (),
+) -> None:
+    """Declare ``--num-envs`` (dest ``num_envs``): the world count, with a command's older names as
+    ``aliases`` (``("--envs",)``). ``help_extra`` follows "parallel worlds" in the help ("per process");
+    an int ``default`` is shown after it, for ``None`` ``help_extra`` says what the command does then."""
+    text = f"{NUM_ENVS_HELP} {help_extra}" if help_extra else NUM_ENVS_HELP
+    if default is not None:
+        text += f" (default {default})"
+    parser.add_argument(
+        "--num-envs", *aliases, dest="num_envs", type=int, default=default, metavar="N", help=text
+    )
+
+
+def add_seed(parser: argparse.ArgumentParser, default: int = 0, help_extra: str = "") -> None:
+    """Declare ``--seed``: an int seed (default 0); ``help_extra`` says what it seeds."""
+    text = f"seed {help_extra}" if help_extra else "seed"
+    parser.add_argument("--seed", type=int, default=default, help=f"{text} (default {default})")
 
 
 def add_verbose_flag(parser: argparse.ArgumentParser) -> None:

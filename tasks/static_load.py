@@ -15,6 +15,8 @@ import newton
 import numpy as np
 import warp as wp
 
+from dexmani_warp.cli import add_device
+
 from .base import make_solver
 from .cfg import SimCfg, sim_cfg_from_strings
 from .scene import apply_hand_collider_options
@@ -134,7 +136,7 @@ def main(argv=None) -> None:
     p.add_argument(
         "--armature", type=float, default=None, help="kg m² on every hand joint (default: metadata)"
     )
-    p.add_argument("--device", default="cpu")
+    add_device(p, "cpu")
     a = p.parse_args(argv)
     wp.config.quiet = True
     sim = sim_cfg_from_strings([*a.sim, f"dt={a.dt!r}"])

@@ -16,7 +16,9 @@ def _load(name: str):
 
 
 def test_sim_profile_reports_every_part(capsys):
-    _load("sim_profile").main(["--device", "cpu", "--envs", "2", "--steps", "1", "--sim", "contact_gap=0.01"])
+    _load("sim_profile").main(
+        ["--device", "cpu", "--num-envs", "2", "--steps", "1", "--sim", "contact_gap=0.01"]
+    )
     out = capsys.readouterr().out
     assert "contact_gap=0.01" in out and "broad-phase pairs to the narrow phase" in out
     parts = ("collide (1 pass)", "solver.step (1 substep)", "full env.step", "solver iterations per world")
@@ -72,7 +74,7 @@ def test_guidance_bench_vision_and_iteration_parts(capsys, tmp_path):
 
     out_json = tmp_path / "vision.json"
     _load("guidance").main(
-        ["--device", "cpu", "--envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
+        ["--device", "cpu", "--num-envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
         + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
         + ["--sensor", "--render-orders", "view", "--nan-check", "--json", str(out_json)]
     )
@@ -134,7 +136,7 @@ def test_cap_grip_rows_per_contact_model(capsys):
 
 def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     mod = _load("contact_peaks")
-    args = ["--device", "cpu", "--envs", "2", "--steps", "4", "--hands", "leap", "--tasks", "cap"]
+    args = ["--device", "cpu", "--num-envs", "2", "--steps", "4", "--hands", "leap", "--tasks", "cap"]
     mod.main([*args, "--sim", "njmax=150"])
     out = capsys.readouterr().out
     assert "max (njmax 150)" in out and "max (nconmax 32)" in out
@@ -224,6 +226,7 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     tiny += ["--episode-length", "6"]
     run.main(["--method", "dexmani", "--prior", str(prior), *tiny, "--no-eval", "--out", str(out)])
     mod = _load("residual_usage")
+    # --envs: the older name of --num-envs still works
     mod.main([str(out), "--envs", "2", "--steps", "3", "--json", str(tmp_path / "use.json")])
     res = json.loads((tmp_path / "use.json").read_text())
     assert res["method"] == "dexmani" and res["states"] == 6

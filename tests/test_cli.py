@@ -1,8 +1,27 @@
-"""dexmani_warp.cli: one-line errors, --debug for the traceback, SystemExit and Ctrl-C pass as they should."""
+"""dexmani_warp.cli: one-line errors, --debug for the traceback, SystemExit and Ctrl-C pass as they should;
+the common flags (--device, --num-envs, --seed) have one name, help and default in every command."""
+
+import argparse
+import ast
+import importlib
+import pathlib
+from unittest import mock
 
 import pytest
+from script_loader import load_script
 
-from dexmani_warp.cli import one_line, run_main
+from dexmani_warp.cli import (
+    DEVICE_HELP,
+    NUM_ENVS_HELP,
+    add_device,
+    add_num_envs,
+    add_seed,
+    cuda_when_available,
+    one_line,
+    run_main,
+)
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _fails(exc):
@@ -96,3 +115,141 @@ def test_start_up_is_quiet_unless_verbose(tmp_path):
             assert "Warp" not in text and "Module" not in text, text
         else:
             assert "Warp " in text and "initialized" in text, text
+
+
+# ---- the common flags -------------------------------------------------------------------------------------
+#: commands that take one world count: their older name of it, kept as an alias of --num-envs
+WORLD_COUNT = {
+    "train/run.py": (),
+    "train/experiments.py": (),
+    "train/evaluate.py": (),
+    "train/record.py": ("--worlds",),
+    "bench/guidance.py": ("--envs",),
+    "bench/sim_profile.py": ("--envs",),
+    "bench/prior.py": ("--envs",),
+    "bench/contact_peaks.py": ("--envs",),
+    "bench/residual_usage.py": ("--envs",),
+    "bench/dt_accuracy.py": (),
+}
+#: every command with --device: its default when it is not "cuda when available"
+DEVICE = {
+    **dict.fromkeys(WORLD_COUNT, None),
+    "bench/prior.py": "auto",
+    "bench/residual_usage.py": "cpu",
+    "bench/cap_grip.py": "cpu",
+    "bench/manipulability_kernels.py": None,
+    "bench/suite.py": None,
+    "bench/guidance_signal.py": None,
+    "bench/sim_throughput.py": None,
+    "train/evaluate_prior.py": "auto",
+    "train/pretrain.py": "auto",
+    "dexmani_warp.human.dataset": None,
+    "dexmani_warp.tasks.static_load": "cpu",
+}
+#: commands whose device default is already resolved to cuda / cpu when parsed
+RESOLVED = {"bench/guidance.py", "bench/sim_profile.py", "bench/contact_peaks.py", "bench/guidance_signal.py"}
+RESOLVED |= {"dexmani_warp.human.dataset"}
+
+
+class _Parser(Exception):
+    pass
+
+
+def parser_of(target: str) -> argparse.ArgumentParser:
+    """The parser a command builds: its ``parse_args`` (or ``main``) stopped where argparse would parse."""
+    mod = load_script(target) if target.endswith(".py") else importlib.import_module(target)
+    entry = next(getattr(mod, n) for n in ("parse_args", "main") if callable(getattr(mod, n, None)))
+
+    def stop(self, *args, **kwargs):
+        raise _Parser(self)
+
+    with (
+        mock.patch.object(argparse.ArgumentParser, "parse_args", stop),
+        mock.patch.object(argparse.ArgumentParser, "parse_known_args", stop),
+        pytest.raises(_Parser) as got,
+    ):
+        entry([])
+    return got.value.args[0]
+
+
+def _required(p: argparse.ArgumentParser) -> list[str]:
+    """Arguments ``p`` requires: its positionals (the first choice, else a placeholder), its required flags
+    and the first flag of each required group of alternatives."""
+
+    def value(a: argparse.Action) -> list[str]:
+        return [] if a.nargs == 0 else [str(a.choices[0]) if a.choices else "x"]
+
+    out = [v for a in p._actions if not a.option_strings and a.nargs not in ("?", "*") for v in value(a)]
+    for a in p._actions:
+        if a.option_strings and a.required:
+            out += [a.option_strings[0], *value(a)]
+    for group in p._mutually_exclusive_groups:
+        if group.required:
+            first = group._group_actions[0]
+            out += [first.option_strings[0], *value(first)]
+    return out
+
+
+@pytest.mark.parametrize("target", sorted(WORLD_COUNT))
+def test_world_count_is_num_envs_and_the_older_name_an_alias(target):
+    p = parser_of(target)
+    opts = p._option_string_actions
+    action = opts["--num-envs"]
+    assert action.dest == "num_envs" and action.help.startswith(NUM_ENVS_HELP), action.help
+    for old in WORLD_COUNT[target]:
+        assert opts[old] is action
+    for flag in ("--num-envs", *WORLD_COUNT[target]):
+        assert p.parse_args([*_required(p), flag, "7"]).num_envs == 7
+    default = p.parse_args(_required(p)).num_envs
+    assert default == action.default and (default is None or f"(default {default})" in action.help)
+
+
+@pytest.mark.parametrize("target", sorted(DEVICE))
+def test_device_has_the_shared_help_and_its_default(target):
+    p = parser_of(target)
+    action = p._option_string_actions["--device"]
+    assert action.help.startswith(DEVICE_HELP), action.help
+    want = cuda_when_available() if target in RESOLVED else DEVICE[target]
+    assert action.default == want and p.parse_args([*_required(p), "--device", "cuda:1"]).device == "cuda:1"
+    if DEVICE[target] is None:
+        assert "(default: cuda when available)" in action.help
+
+
+def test_no_command_declares_the_common_flags_itself():
+    """--device, --num-envs and the world count's older names come from dexmani_warp.cli only."""
+    common = {"--device", "--num-envs", "--envs", "--worlds", "--seed"}
+    found = []
+    for folder in ("dexmani_warp", "kernels", "tasks", "train", "bench"):
+        for f in sorted((ROOT / folder).rglob("*.py")):
+            if f.name == "cli.py" and f.parent.name == "dexmani_warp":
+                continue
+            for n in ast.walk(ast.parse(f.read_text(encoding="utf-8"))):
+                if isinstance(n, ast.Call) and getattr(n.func, "attr", None) == "add_argument":
+                    flags = {a.value for a in n.args if isinstance(a, ast.Constant)} & common
+                    found += [f"{f.relative_to(ROOT)}: {flag}" for flag in sorted(flags)]
+    # vendor.py's and synth.py's --seed are defaults of their own config (d.seed) or a download's
+    allowed = {"dexmani_warp/hands/vendor.py: --seed", "dexmani_warp/human/synth.py: --seed"}
+    assert set(found) <= allowed, sorted(set(found) - allowed)
+
+
+def test_the_helpers_declare_one_name_help_and_default():
+    p = argparse.ArgumentParser()
+    add_device(p)
+    add_num_envs(p, 64, "side by side", aliases=("--envs", "--worlds"))
+    add_seed(p, 1000, "of the env")
+    a = p.parse_args([])
+    assert (a.device, a.num_envs, a.seed) == (None, 64, 1000)
+    assert p.parse_args(["--worlds", "3"]).num_envs == 3 == p.parse_args(["--envs", "3"]).num_envs
+    helps = {a.dest: a.help for a in p._actions}
+    assert helps["device"] == "cpu | cuda | cuda:N (default: cuda when available)"
+    assert helps["num_envs"] == "parallel worlds side by side (default 64)"
+    assert helps["seed"] == "seed of the env (default 1000)"
+    q = argparse.ArgumentParser()
+    add_device(q, "auto", help_extra="torchrun: cuda:LOCAL_RANK")
+    assert q.parse_args([]).device == "auto"
+    assert q._option_string_actions["--device"].help == (
+        "cpu | cuda | cuda:N | auto (default auto: cuda when available); torchrun: cuda:LOCAL_RANK"
+    )
+    r = argparse.ArgumentParser()
+    add_device(r, resolve=True)
+    assert r.parse_args([]).device == cuda_when_available()

@@ -64,7 +64,7 @@ def read_video(path) -> list[np.ndarray]:
 
 
 def test_mp4_from_a_run_folder(record, checkpoint, capsys):
-    argv = [str(checkpoint), "--worlds", "2", "--steps", "5", "--size", "64", "--device", "cpu"]
+    argv = [str(checkpoint), "--num-envs", "2", "--steps", "5", "--size", "64", "--device", "cpu"]
     assert record.main(argv) == 0
     frames = read_video(checkpoint / "rollout.mp4")  # the default --out
     assert len(frames) == 6  # the first before any step, then one per control step
@@ -102,7 +102,7 @@ def test_gif_every_other_step_from_a_checkpoint_file(record, checkpoint, tmp_pat
     out = tmp_path / "clip.gif"
     argv = [
         str(checkpoint / "checkpoint.pt"),
-        "--worlds",
+        "--num-envs",
         "3",
         "--steps",
         "4",
@@ -131,6 +131,7 @@ def test_dexmani_checkpoint_steps_through_its_method_wrapper(run, record, tmp_pa
     stepped = []
     rewrap = MethodEnv.rewrap
     monkeypatch.setattr(MethodEnv, "rewrap", lambda self, env: stepped.append(env) or rewrap(self, env))
+    # --worlds: the older name of --num-envs still works
     argv = [str(tmp_path), "--worlds", "2", "--steps", "2", "--size", "32", "--device", "cpu"]
     assert record.main(argv) == 0
     assert len(read_video(tmp_path / "rollout.mp4")) == 3

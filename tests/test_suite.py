@@ -96,7 +96,7 @@ def test_guidance_output_becomes_rows():
         "g",
         "guidance",
         "",
-        ["bench/guidance.py", "--envs", "8192", "--vision-envs", "8192", "--iter-envs", "8192"],
+        ["bench/guidance.py", "--num-envs", "8192", "--vision-envs", "8192", "--iter-envs", "8192"],
         SUITE.parse_guidance,
     )
     rows = SUITE.parse_guidance(step, GUIDANCE_OUT, Path("."), argparse.Namespace(sim=[]))

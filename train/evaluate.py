@@ -37,6 +37,7 @@ import numpy as np
 import torch
 
 from dexmani_warp.atomic import atomic_write_json, atomic_write_text
+from dexmani_warp.cli import add_device, add_num_envs
 from dexmani_warp.registry import guided_methods, method_spec, task_spec
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -845,8 +846,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed-base", type=int, default=d.seed_base, help="seed i is TaskCfg.seed = base + i")
     p.add_argument("--policy", choices=POLICIES, default=d.policy, help="mean action (paper), sampled, both")
     p.add_argument("--splits", default=",".join(d.splits), help="comma list of seen, unseen")
-    p.add_argument("--num-envs", type=int, default=None, help="worlds per env (default: 4096 CUDA, 4 CPU)")
-    p.add_argument("--device", default=None, help="cpu | cuda | cuda:N (default: cuda when available)")
+    add_num_envs(p, None, "per env (default: 4096 CUDA, 4 CPU)")
+    add_device(p)
     p.add_argument("--episode-length", type=int, default=None, help="control steps (default: the run's)")
     p.add_argument("--objects", default="", help="comma list of object names to evaluate (default: all)")
     p.add_argument("--prior", default=None, help="frozen prior .pt, if the one in the checkpoint moved")

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 from dexmani_warp.atomic import atomic_path, atomic_write_json
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, run_main
 from dexmani_warp.prior.config import PriorConfig
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
@@ -118,7 +118,7 @@ def main(argv=None) -> int:
     p.add_argument("--frame", type=int, default=0, help="index among valid windows for the landscape")
     p.add_argument("--batch-size", type=int, default=512)
     p.add_argument("--max-batches", type=int, default=0, help="0 = all")
-    p.add_argument("--device", default="auto")
+    add_device(p, "auto")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
     device = ("cuda" if torch.cuda.is_available() else "cpu") if a.device == "auto" else a.device

@@ -33,6 +33,7 @@ from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from dexmani_warp.cli import add_device, add_num_envs
 from dexmani_warp.hands.registry import TRANSFER_HANDS
 from dexmani_warp.registry import guided_methods, method_names, task_names, task_spec
 from dexmani_warp.runs import QUEUE_FILES
@@ -299,7 +300,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         default="throughput",
         help="PPO preset passed to run.py (paper | throughput | cpu) where the protocol fixes none",
     )
-    p.add_argument("--num-envs", type=int, default=None, help="worlds per run (default: the preset's)")
+    add_num_envs(p, None, "per run (default: the preset's)")
     p.add_argument(
         "--protocol", default="paper", help="run.py --protocol (default paper; '' leaves the flag out)"
     )
@@ -307,7 +308,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--extra", default="", help="more run.py arguments for every run, one string (--extra='--flag')"
     )
-    p.add_argument("--device", default=None, help="passed to run.py and evaluate.py")
+    add_device(p, help_extra="passed to run.py and evaluate.py")
     p.add_argument("--results", default="results", help="results folder (runs under <results>/runs/)")
     p.add_argument("--parallel", type=int, default=1, help="runs at once (subprocesses on the same GPU)")
     p.add_argument(

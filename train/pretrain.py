@@ -32,7 +32,7 @@ from pathlib import Path
 import torch
 import torch.distributed as dist
 
-from dexmani_warp.cli import add_debug_flag, run_main
+from dexmani_warp.cli import add_debug_flag, add_device, add_seed, run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.distributed import DistInfo, init_distributed, main_first
@@ -77,9 +77,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--batch-size", type=int, default=None, help="global batch (split over torchrun ranks)")
     p.add_argument("--lr", type=float, default=None)
     p.add_argument("--image-size", type=int, default=None)
-    p.add_argument("--seed", type=int, default=0)
+    add_seed(p)
     p.add_argument("--val-objects", type=str, default=None, help="comma-separated held-out object ids")
-    p.add_argument("--device", default="auto", help="auto | cpu | cuda | cuda:N (torchrun: cuda:LOCAL_RANK)")
+    add_device(p, "auto", help_extra="torchrun: cuda:LOCAL_RANK")
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     p.add_argument("--eval-batches", type=int, default=8, help="validation batches per epoch (0 = all)")
     p.add_argument(

@@ -1,12 +1,12 @@
 """Record a rollout video of a trained policy: a few worlds side by side, object angle and success overlaid.
 
     python train/record.py runs/cap_leap_dexmani                  # -> runs/cap_leap_dexmani/rollout.mp4
-    python train/record.py runs/cap_leap_dexmani/checkpoint.pt --split unseen --worlds 4 --out unseen.mp4
+    python train/record.py runs/cap_leap_dexmani/checkpoint.pt --split unseen --num-envs 4 --out unseen.mp4
     python train/record.py runs/rotate_leap_ppo --out rotate.gif --size 200 --every 2   # a GIF for a page
 
 The checkpoint is loaded as ``train/run.py`` evaluates it: ``dexmani_warp.rl.build.build_from_checkpoint``
 rebuilds the run's task, hand, method wrapper and networks from the configuration the checkpoint records, and
-the env of ``--split`` with ``--worlds`` worlds is stepped through the same method wrapper
+the env of ``--split`` with ``--num-envs`` worlds is stepped through the same method wrapper
 (``wrap_eval_env``). Frames come from ``dexmani_warp.rl.vision.RobotCamera`` (its raycaster, no
 randomisation) with a fixed viewer pose per world, on the Warp CPU device or on CUDA. ``--out`` picks the
 format: .mp4 (MPEG-4 part 2), .avi (MJPEG), .webm (VP9) through opencv; .gif through Pillow (all frames are
@@ -25,7 +25,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
+from dexmani_warp.cli import (
+    add_debug_flag,
+    add_device,
+    add_num_envs,
+    add_seed,
+    add_verbose_flag,
+    quiet_startup,
+    run_main,
+)
 
 VIDEO_EXT = {".mp4": "mp4v", ".avi": "MJPG", ".webm": "VP90"}  # opencv fourcc per container
 FORMATS = (*VIDEO_EXT, ".gif")
@@ -259,16 +267,16 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument(
         "--split", choices=("seen", "unseen", "all"), default="seen", help="objects (default seen)"
     )
-    p.add_argument("--worlds", type=int, default=4, help="worlds side by side (default 4)")
+    add_num_envs(p, 4, "side by side", aliases=("--worlds",))
     p.add_argument(
         "--out", default=None, help=f"video file {'|'.join(FORMATS)} (default <run dir>/rollout.mp4)"
     )
-    p.add_argument("--device", default=None, help="cpu | cuda (default: cuda when available)")
+    add_device(p)
     p.add_argument("--steps", type=int, default=None, help="control steps (default: one episode)")
     p.add_argument("--every", type=int, default=1, help="control steps per frame (default 1: real time)")
     p.add_argument("--size", type=int, default=ViewCfg.size, help="tile size per world, px (default 320)")
     p.add_argument("--policy", choices=("mean", "sample"), default="mean", help="mean action or sampled")
-    p.add_argument("--seed", type=int, default=1000, help="env seed (default 1000, as run.py's evaluation)")
+    add_seed(p, 1000, "of the env, as run.py's evaluation")
     p.add_argument("--objects-root", default=None, help="objects folder (default: the run's)")
     p.add_argument("--prior", default=None, help="frozen prior .pt (default: the one the checkpoint names)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing video (default: refuse it)")
@@ -281,8 +289,10 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     quiet_startup(args.verbose)
     torch.set_num_threads(1)
-    if args.worlds < 1 or args.size < 16 or args.every < 1:
-        raise SystemExit(f"--worlds {args.worlds} >= 1, --size {args.size} >= 16, --every {args.every} >= 1")
+    if args.num_envs < 1 or args.size < 16 or args.every < 1:
+        raise SystemExit(
+            f"--num-envs {args.num_envs} >= 1, --size {args.size} >= 16, --every {args.every} >= 1"
+        )
     ck = checkpoint_path(args.target)
     out = Path(args.out) if args.out else ck.parent / "rollout.mp4"
     if out.suffix.lower() not in FORMATS:
@@ -296,7 +306,7 @@ def main(argv=None) -> int:
     policy = built.runner.get_inference_policy(device=device)
     act = policy if args.policy == "mean" else (lambda o: policy(o, stochastic_output=True))
     view = ViewCfg(size=args.size)
-    res = record_built(act, built, out, split=args.split, worlds=args.worlds, seed=args.seed,
+    res = record_built(act, built, out, split=args.split, worlds=args.num_envs, seed=args.seed,
                        steps=args.steps, every=args.every, view=view)  # fmt: skip
     print(
         f"[record] {built.cfg.task}/{args.split} on {built.cfg.hand}: {res['frames']} frames at "

@@ -37,7 +37,15 @@ from pathlib import Path
 import torch
 
 from dexmani_warp.atomic import atomic_write_bytes
-from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup, run_main
+from dexmani_warp.cli import (
+    add_debug_flag,
+    add_device,
+    add_num_envs,
+    add_seed,
+    add_verbose_flag,
+    quiet_startup,
+    run_main,
+)
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
 from dexmani_warp.rl.build import BuildCfg, Built, build, make_task_env, wrap_eval_env
@@ -83,18 +91,14 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="PPO preset (default: throughput on GPU, cpu without one)",
     )
-    p.add_argument(
-        "--num-envs", type=int, default=None, help="parallel worlds per process (default: the preset's)"
-    )
+    add_num_envs(p, None, "per process (default: the preset's)")
     p.add_argument(
         "--iterations",
         type=int,
         default=None,
         help="PPO iterations to run (default: 3 on CPU, 2000 on GPU); with --resume: this many more",
     )
-    p.add_argument(
-        "--device", default=None, help="cpu | cuda (default: cuda when available; torchrun: per rank)"
-    )
+    add_device(p, help_extra="torchrun: per rank")
     p.add_argument(
         "--out", default=None, help="run folder (default: runs/<task>_<hand>_<method>[-<guidance>])"
     )
@@ -149,7 +153,7 @@ def _parser() -> argparse.ArgumentParser:
         help="task overrides after the protocol (TaskCfg fields, reset.*, obs.*), e.g. --env "
         "privileged_critic=false reset.joint_noise=0.3 obs.tactile_model=literal",
     )
-    p.add_argument("--seed", type=int, default=0, help="base seed; torchrun rank r uses seed + r")
+    add_seed(p, 0, "of rank 0; torchrun rank r uses seed + r")
     p.add_argument(
         "--encode-every",
         type=int,

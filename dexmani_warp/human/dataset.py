@@ -22,7 +22,7 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_device, run_main
 
 from .format import RecordingFile, RecordingFormatError, list_recordings
 from .labels import LabelConfig, load_labels
@@ -259,7 +259,7 @@ def main(argv=None) -> None:
     ap.add_argument("root", nargs="?", default="data/human")
     ap.add_argument("--batch", type=int, default=1024)
     ap.add_argument("--image-size", type=int, default=64)
-    ap.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
+    add_device(ap, resolve=True)
     ap.add_argument("--batches", type=int, default=50)
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
