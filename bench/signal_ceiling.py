@@ -36,7 +36,7 @@ import numpy as np
 import torch
 from stats import mean_sem  # bench/stats.py
 
-import results as R  # bench/results.py (on sys.path when run as a script)
+from dexmani_warp import results as R
 
 RUNGS = ("a_m_eq9", "b_m_local", "c_kinematic", "d_actions")
 PROBE_SCORES = ("energy_target", "energy_local", "greedy_m_target", "greedy_m_local", "kinematic", "random")
@@ -245,8 +245,10 @@ def main(argv=None) -> int:
               f"(held-out objects, {S} states)")  # fmt: skip
     for k in PROBE_SCORES:
         r = res["probe"][k]
-        print(f"{k:18s} Spearman {r['spearman']['mean']:+.3f} ± {r['spearman']['sem']:.3f}  gain "
-              f"{1e3 * r['gain_vs_mean']['mean']:+.2f} ± {1e3 * r['gain_vs_mean']['sem']:.2f} mrad")
+        print(
+            f"{k:18s} Spearman {r['spearman']['mean']:+.3f} ± {r['spearman']['sem']:.3f}  gain "
+            f"{1e3 * r['gain_vs_mean']['mean']:+.2f} ± {1e3 * r['gain_vs_mean']['sem']:.2f} mrad"
+        )
     res["bias"] = {k: bias_cosines(st, st[f"score_{k}"], args.b_max) for k in PROBE_SCORES}
     for k, v in res["bias"].items():
         print(f"bias cos with dΔθ/da, {k:18s} " + "  ".join(
@@ -272,8 +274,16 @@ def record(args, res: dict) -> None:
     rows = []
     for name, r in res["rungs"].items():
         o, e = r["object_heldout"], r["episode_heldout"]
-        rows.append({**base, "scorer": name, "trained_on": "robot", **_figs(o),
-                     "episode_spearman": e["spearman"]["mean"], "seed_spread": r["seed_spread"]["spearman"]})
+        rows.append(
+            {
+                **base,
+                "scorer": name,
+                "trained_on": "robot",
+                **_figs(o),
+                "episode_spearman": e["spearman"]["mean"],
+                "seed_spread": r["seed_spread"]["spearman"],
+            }
+        )
     for name, o in res["probe"].items():
         rows.append({**base, "scorer": name, "trained_on": "human" if name.startswith("energy") else "—",
                      **_figs(o), "bias_cosine": res["bias"][name]["argmin"]["mean"]})  # fmt: skip

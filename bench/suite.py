@@ -13,12 +13,13 @@
     python bench/suite.py throughput --device cpu --tiny                 # a CPU smoke run (seconds)
 
 Needs only the project installed and this checkout (the steps run bench/*.py and train/run.py from it, each in
-its own process, on ``--device``). Every step writes ``<out>/<step>/result.json`` (schema: bench/results.py)
-atomically as it finishes, with its log beside it when that is small; a step whose result.json exists is
-skipped, so rerunning the same command after an interruption resumes (``--force`` reruns; on another day pass
-the same ``--out``). Training steps resume their run folder (``--work``). ``--out`` defaults to
-``results/<date>_<gpu>_<preset>`` in this checkout; ``python bench/report_benchmarks.py`` then regenerates
-docs/benchmarks.md and the README's status table from results/.
+its own process, on ``--device``). Every step writes ``<out>/<step>/result.json`` (schema:
+``dexmani_warp/results.py``) atomically as it finishes, with its log beside it when that is small; a step
+whose result.json exists is skipped, so rerunning the same command after an interruption resumes (``--force``
+reruns; on another day pass the same ``--out``). Training steps resume their run folder (``--work``).
+``--out`` defaults to ``results/<date>_<gpu>_<preset>`` in this checkout;
+``python bench/report_benchmarks.py`` then regenerates docs/benchmarks.md and the README's status table from
+results/.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import results as R
+from dexmani_warp import results as R
 from dexmani_warp.cli import add_device
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names

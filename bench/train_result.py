@@ -9,7 +9,7 @@ curve: env-steps, success rate and mean angle per chunk) and, where they exist, 
 evaluation). A folder that came back from another machine without its checkpoint (a paper-preset PPO
 checkpoint is ~40 MB) is read with ``--command``: the ``train/run.py`` command it was made with, planned by
 ``train/run.py`` itself (nothing is built) for the settings, and the folder's ``curve.json`` for the curve.
-Writes one row in the schema of ``bench/results.py``, with the ``train/run.py`` command that
+Writes one row in the schema of ``dexmani_warp/results.py``, with the ``train/run.py`` command that
 reproduces the run (its arguments that differ from the defaults) and ``curve.csv`` / ``curve.json`` beside
 it (as ``train/run.py`` writes them), so ``bench/report_benchmarks.py`` tabulates it with the runs
 ``bench/suite.py train`` records.
@@ -26,7 +26,7 @@ import json
 import sys
 from pathlib import Path
 
-import results as R
+from dexmani_warp import results as R
 from dexmani_warp.registry import guided_methods
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -26,6 +26,8 @@ Files inside are written through :mod:`dexmani_warp.atomic` (temp file + ``os.re
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import os
 import shutil
 import tempfile
@@ -195,3 +197,17 @@ def prepare_output(
 
 def _names(globs) -> str:
     return " / ".join([globs] if isinstance(globs, str) else list(globs))
+
+
+def write_curve(out: str | os.PathLike, curve: list[dict]) -> None:
+    """A run's learning curve, one row per logged iteration: ``<out>/curve.json`` and ``<out>/curve.csv``
+    (atomic; the csv's columns are the union of the rows' keys, so a resumed older curve keeps its rows)."""
+    from dexmani_warp.atomic import atomic_write_json, atomic_write_text
+
+    atomic_write_json(os.path.join(out, "curve.json"), curve, indent=1)
+    buf = io.StringIO()
+    fields = list(dict.fromkeys(k for row in curve for k in row))  # a resumed older curve lacks new columns
+    w = csv.DictWriter(buf, fieldnames=fields, restval="")
+    w.writeheader()
+    w.writerows(curve)
+    atomic_write_text(os.path.join(out, "curve.csv"), buf.getvalue())

@@ -1,7 +1,6 @@
 """The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print)."""
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -174,7 +173,7 @@ def test_guidance_signal_probe_checks_its_replicas_and_reports(tmp_path):
             assert st["dtheta"].shape == (res["states_used"], 9) and (st["active"].sum(-1) >= 2).all()
     # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
     suite = load_script("bench/suite.py", "suite")
-    R = sys.modules["results"]
+    from dexmani_warp import results as R
     (row,) = suite.parse_signal(None, "", tmp_path, None)
     assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.3)")
     assert row["states_used"] == res["states_used"] and "energy_local_spearman_sem" in row

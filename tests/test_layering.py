@@ -1,7 +1,8 @@
 """The import graph points one way: no cycles, and no module imports a layer above its own.
 
 Layers, low to high (docs/architecture.md): ``kernels`` < dexmani_warp core (``interop``, ``hands``,
-``objects``, ``human``, ``prior``, ...) < ``tasks`` < ``rl`` < the command folders ``train/`` and ``bench/``.
+``objects``, ``human``, ``prior``, ...) < ``tasks`` < ``rl`` < the package's applications (``results``, and
+what the commands run: ``APPS``) < the command folders ``train/`` and ``bench/``.
 Every import counts, also those inside functions (a lazy import still ties the modules together); only
 ``if TYPE_CHECKING:`` blocks are left out. Imports are read with ``ast`` (nothing is executed).
 """
@@ -15,7 +16,9 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 #: source folder -> the package it installs as (pyproject.toml's package-dir)
 PACKAGES = {"dexmani_warp": "dexmani_warp", "kernels": "dexmani_warp.kernels", "tasks": "dexmani_warp.tasks"}
 SCRIPTS = ("train", "bench")  # command folders: plain scripts, top of the stack
-LAYERS = {"kernels": 0, "core": 1, "tasks": 2, "rl": 3, "scripts": 4}
+#: modules and subpackages of dexmani_warp that assemble tasks, methods and runners into what a command does
+APPS = ("results", "evaluation", "benchmarks", "commands")
+LAYERS = {"kernels": 0, "core": 1, "tasks": 2, "rl": 3, "apps": 4, "scripts": 5}
 
 
 def module_files() -> dict[str, pathlib.Path]:
@@ -38,6 +41,8 @@ def layer(mod: str) -> int:
     if parts[0] in SCRIPTS:
         return LAYERS["scripts"]
     sub = parts[1] if len(parts) > 1 else ""
+    if sub in APPS:
+        return LAYERS["apps"]
     return LAYERS.get(sub, LAYERS["core"])
 
 

@@ -1,9 +1,11 @@
-"""The measurement record (bench/results.py) and the pages generated from it (bench/report_benchmarks.py)."""
+"""The measurement record (dexmani_warp/results.py) and the pages made from it (report_benchmarks)."""
 
 from pathlib import Path
 
 import pytest
 from script_loader import load_script
+
+from dexmani_warp import results as R
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
@@ -13,7 +15,6 @@ def _load(name: str):
     return load_script(f"bench/{name}.py", name)
 
 
-R = _load("results")
 REPORT = _load("report_benchmarks")
 
 

@@ -42,9 +42,8 @@ def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
     assert res["probe"]["kinematic"]["spearman"]["mean"] > 0.95
     assert res["bias"]["kinematic"]["argmin"]["mean"] > 0.3 > abs(res["bias"]["random"]["argmin"]["mean"])
     # the record: one row per scorer, tabulated on the benchmark page
-    import sys
+    from dexmani_warp import results as R
 
-    R = sys.modules["results"]
     found = R.load_all(tmp_path)
     (res_path, rec), = found
     assert rec["kind"] == "signal_ceiling"

@@ -2,7 +2,6 @@
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import pytest
@@ -17,7 +16,7 @@ def _load(name: str):
 
 
 SUITE = _load("suite")
-R = sys.modules["results"]
+from dexmani_warp import results as R  # noqa: E402
 
 
 def test_throughput_smoke_run_writes_a_result_and_resumes(tmp_path, capsys):

@@ -6,8 +6,9 @@ import pytest
 import torch
 from script_loader import load_script
 
+from dexmani_warp import results as R
+
 TR = load_script("bench/train_result.py", "train_result")
-R = load_script("bench/results.py", "results")
 
 ARGS = dict(
     task="cap", hand="leap", method="ppo", guidance=None, prior=None, preset="throughput", num_envs=256,

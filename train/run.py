@@ -25,7 +25,6 @@ behind. Under torchrun only rank 0 writes files; the checkpoint does not depend 
 from __future__ import annotations
 
 import argparse
-import csv
 import io
 import json
 import os
@@ -49,7 +48,14 @@ from dexmani_warp.cli import (
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
 from dexmani_warp.rl.build import BuildCfg, Built, build, make_task_env, wrap_eval_env
-from dexmani_warp.runs import QUEUE_FILES, OutputError, check_output, check_writable, claim_output
+from dexmani_warp.runs import (
+    QUEUE_FILES,
+    OutputError,
+    check_output,
+    check_writable,
+    claim_output,
+    write_curve,
+)
 
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
 DEFAULT_METHOD = "dexmani"
@@ -826,17 +832,6 @@ def _quiet(fn, *a):
 
     with contextlib.redirect_stdout(io.StringIO()):
         return fn(*a)
-
-
-def write_curve(out: str, curve: list[dict]) -> None:
-    """curve.json and curve.csv (atomic)."""
-    atomic_write(os.path.join(out, "curve.json"), json.dumps(curve, indent=1))
-    buf = io.StringIO()
-    fields = list(dict.fromkeys(k for row in curve for k in row))  # a resumed older curve lacks new columns
-    w = csv.DictWriter(buf, fieldnames=fields, restval="")
-    w.writeheader()
-    w.writerows(curve)
-    atomic_write(os.path.join(out, "curve.csv"), buf.getvalue())
 
 
 if __name__ == "__main__":
