@@ -4,7 +4,9 @@
   with ``nonzero`` and copies their returns to the host on every control step, which stalls the GPU queue once
   per step. :class:`SyncFreeLogger` sums finished episodes on the device and reads them once per iteration.
 - **Atomic checkpoints**: ``save`` writes a temp file then ``os.replace``, so an interrupted run never leaves
-  a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`).
+  a half-written ``model_*.pt`` (resume picks the newest complete one, see :func:`latest_checkpoint`). With
+  ``shard_bytes`` set, the checkpoint's tensors go into shard files of at most that size beside it
+  (:mod:`dexmani_warp.checkpoint_shards`); ``load`` and :func:`read_checkpoint` read either form.
 - **One TensorBoard file and one count for a run learned in chunks**: rsl_rl opens a new writer (a new
   event file, and a new git-diff dump) at every ``learn`` call and counts its iterations, ETA and total steps
   per call. Here the writer is opened once and kept until :meth:`DexOnPolicyRunner.close_logging`, and
@@ -28,7 +30,7 @@ import torch.distributed as dist
 from rsl_rl.runners import OnPolicyRunner
 from rsl_rl.utils.logger import Logger
 
-from dexmani_warp.atomic import atomic_write_torch
+from dexmani_warp.checkpoint_shards import load_checkpoint, save_checkpoint
 from dexmani_warp.dist_info import DistInfo
 
 __all__ = ["DexOnPolicyRunner", "DistInfo", "SyncFreeLogger", "latest_checkpoint", "read_checkpoint"]
@@ -112,6 +114,8 @@ class DexOnPolicyRunner(OnPolicyRunner):
     """OnPolicyRunner with a sync-free logger, atomic ``save`` and a device-matched process-group backend."""
 
     quiet_init = True  # rsl_rl's print of the actor and critic networks off stdout
+    #: tensor bytes per checkpoint file (None: one file); for copying runs where files have a size limit
+    shard_bytes: int | None = None
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu") -> None:
         with _stdout_unless(not self.quiet_init):
@@ -166,8 +170,15 @@ class DexOnPolicyRunner(OnPolicyRunner):
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
-        atomic_write_torch(path, saved)
+        save_checkpoint(path, saved, self.shard_bytes)
         self.logger.save_model(str(path), self.current_learning_iteration)
+
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location=None) -> dict:
+        """rsl_rl's ``load``, reading a checkpoint of one file or of shards (:func:`read_checkpoint`)."""
+        loaded = read_checkpoint(path, map_location=map_location or "cpu")
+        if self.alg.load(loaded, load_cfg, strict):
+            self.current_learning_iteration = loaded["iter"]
+        return loaded["infos"]
 
 
 def read_checkpoint(path: str | os.PathLike, map_location: str = "cpu") -> dict:
@@ -180,7 +191,9 @@ def read_checkpoint(path: str | os.PathLike, map_location: str = "cpu") -> dict:
     if not p.is_file():
         raise FileNotFoundError(f"{p}: no such checkpoint")
     try:
-        ckpt = torch.load(p, map_location=map_location, weights_only=False)
+        ckpt = load_checkpoint(p, map_location=map_location)
+    except FileNotFoundError:
+        raise
     except Exception as e:  # noqa: BLE001 - pickle / zip / EOF errors of a damaged file all mean the same
         first = (str(e).strip().splitlines() or [type(e).__name__])[0]
         raise ValueError(f"{p}: not a readable checkpoint (truncated or corrupted: {first})") from e
