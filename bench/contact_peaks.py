@@ -20,42 +20,13 @@ from __future__ import annotations
 import argparse
 import sys
 
-import numpy as np
 import torch
 
+from dexmani_warp.benchmarks.contact_peaks import measure
+from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.cli import add_device, add_num_envs, run_main
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
-
-
-def world_contacts(env) -> np.ndarray:
-    """[N] Newton rigid contacts per world (last collision pass) (a table contact counts for its world)."""
-    n = int(env._contacts.rigid_contact_count.numpy()[0])
-    sw = env.model.shape_world.numpy()
-    s0 = env._contacts.rigid_contact_shape0.numpy()[:n]
-    s1 = env._contacts.rigid_contact_shape1.numpy()[:n]
-    w = np.maximum(sw[s0], sw[s1])
-    return np.bincount(w[w >= 0], minlength=env.num_envs)
-
-
-def peaks(task: str, hand: str, n: int, steps: int, actions: str, device: str, sim) -> dict:
-    """{"contacts": [steps * n], "rows": [steps * n]} per world and control step."""
-    from dexmani_warp.tasks import make_env
-
-    env = make_env(task, hand, n, device, sim=sim, seed=0)
-    gen = torch.Generator(device=device).manual_seed(0)
-    a = torch.zeros(n, env.num_actions, device=device)
-    contacts, rows = [], []
-    for _ in range(steps):
-        noise = torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1
-        if actions == "ppo0":
-            a = (0.8 * torch.randn(n, env.num_actions, generator=gen, device=device)).clamp(-1, 1)
-        else:
-            a = noise if actions == "violent" else (0.8 * a + 0.35 * noise).clamp(-1, 1)
-        env.step(a)
-        contacts.append(world_contacts(env))
-        rows.append(env.solver.mjw_data.nefc.numpy().copy())
-    return {"contacts": np.concatenate(contacts), "rows": np.concatenate(rows)}
 
 
 def main(argv=None) -> None:
@@ -67,27 +38,33 @@ def main(argv=None) -> None:
     p.add_argument("--actions", choices=("violent", "smooth", "ppo0"), default="violent")
     add_device(p, resolve=True)
     p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
-    from dexmani_warp.tasks.cfg import sim_cfg_from_strings
+    from dexmani_warp import results as R
 
-    sim = sim_cfg_from_strings(a.sim)
+    sim = R.sim_resolved(a.sim)
     name = torch.cuda.get_device_name(a.device) if a.device.startswith("cuda") else "CPU"
     n, steps = a.num_envs, a.steps
     print(f"device: {name} | {n} worlds x {steps} control steps, {a.actions} actions | SimCfg {a.sim}")
     print(
-        f"| hand | task | contacts mean | p99 | max (nconmax {sim.nconmax}) | rows mean | p99 | "
-        f"max (njmax {sim.njmax}) | over njmax |\n|---|---|---|---|---|---|---|---|---|"
+        f"| hand | task | contacts mean | p99 | max (nconmax {sim['nconmax']}) | rows mean | p99 | "
+        f"max (njmax {sim['njmax']}) | over njmax |\n|---|---|---|---|---|---|---|---|---|"
     )
+    rows = []
     for hand in a.hands:
         for task in a.tasks:
-            r = peaks(task, hand, a.num_envs, a.steps, a.actions, a.device, sim)
-            c, j = r["contacts"], r["rows"]
+            r = measure(task, hand, a.num_envs, a.steps, a.actions, a.device, a.sim)
+            rows.append(r)
             print(
-                f"| {hand} | {task} | {c.mean():.1f} | {np.percentile(c, 99):.0f} | {c.max()} | "
-                f"{j.mean():.1f} | {np.percentile(j, 99):.0f} | {j.max()} | {int((j > sim.njmax).sum())} |",
+                f"| {hand} | {task} | {r['contacts_mean']:.1f} | {r['contacts_p99']} | {r['contacts_max']} | "
+                f"{r['rows_mean']:.1f} | {r['rows_p99']} | {r['rows_max']} | {r['over_njmax']} |",
                 flush=True,
             )
+    if a.result:
+        topic = f"contacts and constraint rows per world, {a.actions} actions"
+        cmd = [command_line("bench/contact_peaks.py", argv)]
+        write_result(a.result, "contact_peaks", topic, rows, a.device, cmd, {"sim": a.sim} if a.sim else {})
 
 
 if __name__ == "__main__":

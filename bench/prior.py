@@ -13,103 +13,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import sys
-import time
 
 import torch
 
+from dexmani_warp.benchmarks.prior_cost import count_flops, figure_row, measure
+from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.cli import add_device, add_num_envs, run_main
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
-from dexmani_warp.prior.frozen import FrozenPrior
-from dexmani_warp.prior.model import PriorModel
-from dexmani_warp.prior.synthetic import synthetic_batch
-
-
-def sync(device: str) -> None:
-    if device.startswith("cuda"):
-        torch.cuda.synchronize(device)
-
-
-def timed(fn, device: str, reps: int, warmup: int = 2) -> float:
-    """Median seconds of ``fn()`` over ``reps`` runs after ``warmup`` runs."""
-    for _ in range(warmup):
-        fn()
-    sync(device)
-    times = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        fn()
-        sync(device)
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
-
-
-def bench_train(cfg, device: str, steps: int) -> dict:
-    torch.manual_seed(0)
-    model = PriorModel(cfg).to(device)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr)
-    batch = synthetic_batch(cfg, cfg.batch_size, device)
-    amp = cfg.amp and device.startswith("cuda")
-
-    def step():
-        with torch.autocast("cuda", dtype=torch.bfloat16, enabled=amp):
-            loss, _ = model.losses(batch)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        opt.step()
-
-    if device.startswith("cuda"):
-        torch.cuda.reset_peak_memory_stats(device)
-    t = timed(step, device, steps)
-    peak = torch.cuda.max_memory_allocated(device) / 2**30 if device.startswith("cuda") else float("nan")
-    params = sum(p.numel() for p in model.parameters())
-    return {"step_s": t, "peak_train_gib": peak, "params_m": params / 1e6}
-
-
-def bench_rl(cfg, device: str, envs: int, k: int, reps: int, compile_encoder: bool = False) -> dict:
-    prior = FrozenPrior(cfg).to(device).eval()
-    if compile_encoder:
-        prior.compile_encoder()  # (encode runs encoder.z; CUDA replays it as a graph from the 2nd call)
-    g = torch.Generator(device="cpu").manual_seed(0)
-    s, h = cfg.image_size, cfg.history
-    rgb = torch.randint(0, 256, (envs, h, 3, s, s), generator=g, dtype=torch.uint8).to(device)
-    tactile = (torch.rand(envs, h, 5, generator=g) < 0.5).to(device)
-    v = torch.nn.functional.normalize(torch.randn(envs, k, cfg.descriptor_dim, generator=g), dim=-1).to(
-        device
-    )
-    m, d = torch.randn(envs, cfg.descriptor_dim).to(device), torch.randn(envs, 3).to(device)
-    if device.startswith("cuda"):
-        torch.cuda.reset_peak_memory_stats(device)
-    z = prior.encode(rgb, tactile)
-    out = {"encode_ms": 1e3 * timed(lambda: prior.encode(rgb, tactile), device, reps)}
-    if prior.has_energy:
-        out["energy_ms"] = 1e3 * timed(lambda: prior.energy(v, z, m, d), device, reps)
-    out["peak_rl_gib"] = (
-        torch.cuda.max_memory_allocated(device) / 2**30 if device.startswith("cuda") else float("nan")
-    )
-    return out
-
-
-def count_flops(cfg) -> dict:
-    """FLOPs per env / sample (torch.utils.flop_counter, CPU, train mode so no fused path hides matmuls)."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    model = PriorModel(cfg).train()
-    b = synthetic_batch(cfg, 2)
-    m = b["action"] if cfg.uses_action else b["m_t"]
-    out = {}
-    with torch.no_grad(), FlopCounterMode(display=False) as fc:
-        z = model.encode(b["rgb"], b["tactile"])
-    out["encode_gflop_per_env"] = fc.get_total_flops() / 2e9
-    if cfg.has_energy:
-        with torch.no_grad(), FlopCounterMode(display=False) as fc:
-            model.energy(torch.randn(2, 9, cfg.descriptor_dim), z, m, b["d"])
-        out["energy_gflop_per_env_x9"] = fc.get_total_flops() / 2e9
-    with FlopCounterMode(display=False) as fc:
-        model.losses(b)[0].backward()
-    out["train_gflop_per_sample"] = fc.get_total_flops() / 2e9
-    return out
 
 
 def main(argv=None) -> int:
@@ -127,6 +38,7 @@ def main(argv=None) -> int:
     p.add_argument("--flops", action="store_true", help="only count FLOPs (CPU, seconds) and exit")
     p.add_argument("--json", action="store_true", help="also print one JSON line")
     p.add_argument("--compile", action="store_true", help="torch.compile the encoder for the RL-side timing")
+    p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
     device = ("cuda" if torch.cuda.is_available() else "cpu") if a.device == "auto" else a.device
@@ -152,15 +64,14 @@ def main(argv=None) -> int:
             f"envs, train {f['train_gflop_per_sample'] * cfg.batch_size / 1e3:.2f} TFLOP per step"
         )
         return 0
-    r = bench_train(cfg, device, a.steps)
-    steps_per_epoch = max(1, a.windows // cfg.batch_size)
-    r["epoch_s"] = r["step_s"] * steps_per_epoch
-    r["epochs_in_15min"] = int(900 // r["epoch_s"])
-    print(
-        f"train: {r['params_m']:.2f} M params, {1e3 * r['step_s']:.1f} ms/step, {r['epoch_s']:.1f} s/epoch "
-        f"({a.windows} windows), {r['epochs_in_15min']} epochs in 15 min, peak {r['peak_train_gib']:.2f} GiB"
-    )
-    r.update(bench_rl(cfg, device, a.num_envs, a.candidates, a.reps, a.compile))
+    def on_train(r: dict) -> None:
+        print(
+            f"train: {r['params_m']:.2f} M params, {1e3 * r['step_s']:.1f} ms/step, "
+            f"{r['epoch_s']:.1f} s/epoch ({a.windows} windows), {r['epochs_in_15min']} epochs in 15 min, "
+            f"peak {r['peak_train_gib']:.2f} GiB"
+        )
+
+    r = measure(cfg, device, a.steps, a.windows, a.num_envs, a.candidates, a.reps, a.compile, on_train)
     print(
         f"rl: encode {a.num_envs} envs {r['encode_ms']:.2f} ms"
         + (f", energy {a.num_envs}x{a.candidates} {r['energy_ms']:.2f} ms" if "energy_ms" in r else "")
@@ -168,6 +79,12 @@ def main(argv=None) -> int:
     )
     if a.json:
         print(json.dumps({"device": name, "preset": a.preset, "variant": cfg.variant, **r}))
+    if a.result:
+        cmd = [command_line("bench/prior.py", argv)]
+        row = figure_row(r, a.preset, cfg.variant, a.compile, a.num_envs)
+        enc = "compiled" if a.compile else "eager"
+        topic = f"prior pretraining step and encoder cost, {enc} encoder"
+        write_result(a.result, "prior_cost", topic, [row], device, cmd)
     return 0
 
 

@@ -24,8 +24,8 @@ import os
 import sys
 
 import torch
-from stats import mean_sem  # bench/stats.py (on sys.path when run as a script)
 
+from dexmani_warp.benchmarks.stats import mean_sem
 from dexmani_warp.cli import add_device, add_num_envs
 
 FIGURES = (

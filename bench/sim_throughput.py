@@ -30,92 +30,15 @@ import gc
 import json
 import os
 import sys
-import time
-from dataclasses import asdict
 
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
+from dexmani_warp.benchmarks.record import command_line, write_result
+from dexmani_warp.benchmarks.sim_throughput import combos, figure_row, measure, settings_label
 from dexmani_warp.cli import add_device, run_main
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
-
-
-def measure(
-    task: str, hand: str, n: int, device: str, steps: int, warmup: int, sim: tuple = (),
-    protocol: str = "default", random_episode_length: bool = False,
-) -> dict:  # fmt: skip
-    """Build one env and time ``steps`` control steps after ``warmup`` (graph capture happens in warm-up).
-
-    ``sim``: ``SimCfg`` overrides as ``field=value`` strings (``dt=1/120``). ``protocol``: the task protocol
-    (``tasks.cfg.PROTOCOLS``: its reset noise and per-episode object dynamics). ``random_episode_length``:
-    start the worlds at random points of their episodes, as ``train/run.py`` does (rsl_rl's
-    ``init_at_random_ep_len``), so that about N / episode_length worlds reset in every timed step.
-    """
-    import warp as wp
-    from dexmani_warp.tasks import make_env
-    from dexmani_warp.tasks.cfg import task_overrides
-
-    kw = task_overrides((), protocol, sim=list(sim))  # the protocol's sim.* settings, then --sim
-    t0 = time.perf_counter()
-    env = make_env(task, hand, n, device, **kw)
-    build = time.perf_counter() - t0
-    if random_episode_length:
-        env.episode_length_buf.copy_(
-            torch.randint_like(env.episode_length_buf, high=int(env.max_episode_length))
-        )
-    gen = torch.Generator(device=device).manual_seed(0)
-    acts = [torch.rand(n, env.num_actions, generator=gen, device=device) * 2 - 1 for _ in range(8)]
-    for k in range(warmup):
-        env.step(acts[k % 8])
-    warm = env.pop_episode_stats()
-    wp.synchronize()
-    t = time.perf_counter()
-    for k in range(steps):
-        env.step(acts[k % 8])
-    wp.synchronize()
-    full = time.perf_counter() - t
-    t = time.perf_counter()
-    for k in range(steps):  # same moving targets as above: settled fingers would be cheaper to simulate
-        env.simulate(acts[k % 8])
-    wp.synchronize()
-    phys = time.perf_counter() - t
-    stats = env.pop_episode_stats()
-    phys_overflow = int(env.take_row_overflow().sum())  # worlds, over the physics-only loop
-    sub = env.cfg.sim.substeps
-    return {
-        "hand": hand,
-        "task": task,
-        "num_envs": n,
-        "dt": env.cfg.sim.dt,
-        "substeps": sub,
-        "control_steps_per_s": n * steps / full,
-        "physics_only_control_steps_per_s": n * steps / phys,
-        "physics_env_steps_per_s": n * steps * sub / phys,
-        "ms_per_control_step": 1e3 * full / steps,
-        "build_s": build,
-        "exploded": int(stats["exploded"]),
-        # (world, control step) pairs of the warm-up and timed steps, + worlds of the physics-only loop
-        "row_overflow": int(warm["row_overflow"] + stats["row_overflow"]) + phys_overflow,
-        "rows_peak": int(max(warm["rows_peak"], stats["rows_peak"])),  # most rows of a world at a step's end
-        # most contacts per world of one collision pass (pooled) and control steps past the contact buffer
-        "contacts_peak": max(warm["contacts_peak"], stats["contacts_peak"]),
-        "contact_overflow": int(warm["contact_overflow"] + stats["contact_overflow"]),
-        "sim": list(sim),
-        "sim_resolved": asdict(env.cfg.sim),  # the SimCfg the env ran with (the protocol's included)
-        "protocol": protocol,
-        "random_episode_length": random_episode_length,
-    }
-
-
-def settings_label(sim: tuple, a) -> str:
-    """The settings column: the SimCfg overrides, the protocol and the staggered start when not default."""
-    parts = list(sim)
-    if a.protocol != "default":
-        parts.append(f"protocol={a.protocol}")
-    if a.random_episode_length:
-        parts.append("random episode length")
-    return " ".join(parts) or "defaults"
 
 
 def main(argv=None) -> None:
@@ -155,6 +78,7 @@ def main(argv=None) -> None:
         help="start the worlds at random points of their episodes (as training does): resets in every step",
     )
     p.add_argument("--out", default=None, help="append the rows to this JSON file")
+    p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
     torch.set_num_threads(1)
     import warp as wp
@@ -175,14 +99,17 @@ def main(argv=None) -> None:
         sizes, steps, warm = a.sizes or [1024, 4096, 8192], a.steps or 50, 5
     name = torch.cuda.get_device_name(device) if device.startswith("cuda") else "CPU (Warp cpu device)"
     print(f"device: {name} | steps={steps} warmup={warm} | tactile + m_t on | random actions | sim {a.sim}")
-    combos = [(h, "cap") for h in hands] + [("leap", t) for t in tasks if t != "cap" or "leap" not in hands]
     print(
         "| hand | task | N | control env-steps/s | physics-only control/s | physics env-steps/s "
         "| ms/step | build s | row overflow | rows peak | contacts peak | settings |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     rows = []
-    for hand, task in combos:
+
+    def label(sim: tuple) -> str:
+        return settings_label(sim, a.protocol, a.random_episode_length)
+
+    for hand, task in combos(hands, tasks):
         for n in sizes:
             for variant in a.variants:
                 sim = tuple(a.sim) + tuple(v for v in variant.split(",") if v)
@@ -193,12 +120,18 @@ def main(argv=None) -> None:
                     f"| {hand} | {task} | {n} | {r['control_steps_per_s']:,.0f} | "
                     f"{r['physics_only_control_steps_per_s']:,.0f} | {r['physics_env_steps_per_s']:,.0f} | "
                     f"{r['ms_per_control_step']:.2f} | {r['build_s']:.1f} | {r['row_overflow']} | "
-                    f"{r['rows_peak']} | {r['contacts_peak']:.2f} | {settings_label(sim, a)} |",
+                    f"{r['rows_peak']} | {r['contacts_peak']:.2f} | {label(sim)} |",
                     flush=True,
                 )
                 if a.out:  # after every row: a run cut short keeps what it measured
                     old = json.load(open(a.out)) if os.path.exists(a.out) else []
                     atomic_write_json(a.out, old + [rows[-1]], indent=1)
+    if a.result:
+        n = ", ".join(map(str, sizes))
+        topic = f"simulation throughput at {n} worlds, {label(tuple(a.sim))}"
+        cmd = [command_line("bench/sim_throughput.py", argv)]
+        figures = [figure_row(r) for r in rows]
+        write_result(a.result, "sim_throughput", topic, figures, device, cmd, {"sim": a.sim} if a.sim else {})
 
 
 if __name__ == "__main__":

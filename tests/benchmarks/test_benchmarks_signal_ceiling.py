@@ -1,10 +1,10 @@
-"""bench/signal_ceiling.py: a rung whose input determines the turn learns to rank it on held-out objects; the
-bias cosine finds the direction of the turn's gradient."""
-
-import json
+"""dexmani_warp.benchmarks.signal_ceiling: a rung whose input determines the turn learns to rank it on
+held-out objects; the bias cosine finds the direction of the turn's gradient."""
 
 import numpy as np
-from script_loader import load_script
+
+from dexmani_warp.benchmarks import report, signal_ceiling
+from dexmani_warp.benchmarks.record import write_result
 
 
 def _states(S=180, C=9, A=16, D=16, objects=6, seed=0):
@@ -31,11 +31,7 @@ def _states(S=180, C=9, A=16, D=16, objects=6, seed=0):
 def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
     path = tmp_path / "states.npz"
     np.savez(path, **_states())
-    mod = load_script("bench/signal_ceiling.py")
-    out = tmp_path / "c.json"
-    mod.main([str(path), "--seeds", "1", "--folds", "3", "--epochs", "100", "--json", str(out),
-              "--out", str(tmp_path / "rec")])  # fmt: skip
-    res = json.loads(out.read_text())
+    res = signal_ceiling.ceiling([str(path)], seeds=1, folds=3, epochs=100)
     rungs = res["rungs"]
     assert rungs["d_actions"]["object_heldout"]["spearman"]["mean"] > 0.6  # xi decides the turn
     assert abs(rungs["a_m_eq9"]["object_heldout"]["spearman"]["mean"]) < 0.15  # random directions: nothing
@@ -44,9 +40,12 @@ def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
     # the record: one row per scorer, tabulated on the benchmark page
     from dexmani_warp import results as R
 
+    rows = signal_ceiling.figure_rows([str(path)], res)
+    cmd = ["python bench/signal_ceiling.py states.npz"]
+    write_result(tmp_path / "rec", "signal_ceiling", "the ceiling", rows, "cpu", cmd)
     found = R.load_all(tmp_path)
     (res_path, rec), = found
     assert rec["kind"] == "signal_ceiling"
     assert {r["scorer"] for r in rec["figures"]} >= {"d_actions", "random"}
-    page = load_script("bench/report_benchmarks.py").report(found, R.sim_defaults(), tmp_path)
+    page = report.report(found, R.sim_defaults(), tmp_path)
     assert "The ceiling of the signal" in page and "| d_actions | robot |" in page

@@ -1,21 +1,14 @@
-"""The measurement record (dexmani_warp/results.py) and the pages made from it (report_benchmarks)."""
+"""The measurement record (dexmani_warp/results.py) and the pages made from it
+(dexmani_warp.benchmarks.report)."""
 
 from pathlib import Path
 
 import pytest
-from script_loader import load_script
 
 from dexmani_warp import results as R
+from dexmani_warp.benchmarks import report as REPORT
 
-ROOT = Path(__file__).resolve().parents[1]
-BENCH = ROOT / "bench"
-
-
-def _load(name: str):
-    return load_script(f"bench/{name}.py", name)
-
-
-REPORT = _load("report_benchmarks")
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _result(kind, date, figures, time="12:00:00Z", gpu="h100", **extra):

@@ -1,4 +1,5 @@
-"""The simulation and guidance benchmarks run end to end on the CPU (smoke runs: what they print)."""
+"""The benchmark scripts (bench/*.py over dexmani_warp.benchmarks) run end to end on the CPU (smoke runs:
+what they print and the figures they record)."""
 
 import json
 from pathlib import Path
@@ -7,7 +8,10 @@ import numpy as np
 import pytest
 from script_loader import load_script
 
-BENCH = Path(__file__).resolve().parents[1] / "bench"
+from dexmani_warp.benchmarks import contact_peaks, suite_steps, trace_summary
+from dexmani_warp.benchmarks import guidance_signal as signal
+
+BENCH = Path(__file__).resolve().parents[2] / "bench"
 
 
 def _load(name: str):
@@ -76,6 +80,7 @@ def test_guidance_bench_vision_and_iteration_parts(capsys, tmp_path):
         ["--device", "cpu", "--num-envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
         + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
         + ["--sensor", "--render-orders", "view", "--nan-check", "--json", str(out_json)]
+        + ["--result", str(tmp_path / "g")]
     )
     out = capsys.readouterr().out
     parts = ("whole guidance step", "render, raycast", "G-buffer trace", "(Warp kernel)", "as torch ops")
@@ -96,6 +101,12 @@ def test_guidance_bench_vision_and_iteration_parts(capsys, tmp_path):
     data = json.loads(out_json.read_text())
     assert data["versions"]["torch"] == torch.__version__ and len(data["iterations"]) == 6
     assert data["vision_ms"]["render"] > 0 and data["iterations"][1]["encoder_ms_per_call"] > 0
+    # the record's rows (what the suite's profile preset reads): one per part and per iteration run
+    from dexmani_warp import results as R
+
+    rows = R.load(tmp_path / "g" / "result.json")["figures"]
+    assert len([r for r in rows if r["section"] == "iteration"]) == 6
+    assert any(r["part"] == "render, raycast (trace + shade, one graph)" for r in rows)
 
 
 def test_trace_summary_sums_kernels_into_parts(capsys, tmp_path):
@@ -113,17 +124,17 @@ def test_trace_summary_sums_kernels_into_parts(capsys, tmp_path):
     path = tmp_path / "trace.json.gz"
     with gzip.open(path, "wt") as f:
         json.dump({"traceEvents": events}, f)
-    mod = _load("trace_summary")
-    s = mod.summarize(mod.load(str(path)), steps=2)
+    s = trace_summary.summarize(trace_summary.load(str(path)), steps=2)
     assert s["kernels"] == 2 and s["busy_ms"] == pytest.approx(2.8)
     assert s["parts"]["narrow phase (Newton)"] == pytest.approx(1.5)
     assert s["parts"]["solver passes (MuJoCo-Warp)"] == pytest.approx(1.0)
     assert s["top"][0][0] == "narrow_phase_gjk_x" and s["top"][1][2] == 1
-    mod.main([str(path), "--steps", "2"])
+    _load("trace_summary").main([str(path), "--steps", "2"])
     assert "| narrow phase (Newton) | 1.50 | 54% |" in capsys.readouterr().out
+    assert trace_summary.figures(str(path), steps=2)["trace_parts_ms"]["narrow phase (Newton)"] == 1.5
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(ValueError, match="bad.json"):
-        mod.load(str(tmp_path / "bad.json"))
+        trace_summary.load(str(tmp_path / "bad.json"))
 
 
 def test_cap_grip_rows_per_contact_model(capsys):
@@ -147,18 +158,18 @@ def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     assert float(row.split("|")[9]) > 0
     from dexmani_warp.tasks import SimCfg
 
-    r = mod.peaks("cap", "leap", 2, 3, "smooth", "cpu", SimCfg())  # [steps x worlds] samples each
+    r = contact_peaks.peaks("cap", "leap", 2, 3, "smooth", "cpu", SimCfg())  # [steps x worlds] samples each
     assert r["contacts"].shape == r["rows"].shape == (6,)
 
 
 def test_guidance_signal_probe_checks_its_replicas_and_reports(tmp_path):
     """The probe's check group turns the object identically, and it writes its figures and states for the
     states with a bias; the suite's signal preset and the benchmark page read the same file."""
-    mod = _load("guidance_signal")
+    mod = signal
     out, npz = tmp_path / "signal.json", tmp_path / "states.npz"
-    mod.main(["--random", "--action-std", "0.3", "--device", "cpu", "--groups", "2", "--rounds", "2",
-              "--warmup", "4", "--gap", "1", "--protocol", "paper", "--json", str(out),
-              "--states-out", str(npz)])  # fmt: skip
+    _load("guidance_signal").main(["--random", "--action-std", "0.3", "--device", "cpu", "--groups", "2",
+              "--rounds", "2", "--warmup", "4", "--gap", "1", "--protocol", "paper", "--json", str(out),
+              "--states-out", str(npz), "--result", str(tmp_path / "m")])  # fmt: skip
     res = json.loads(out.read_text())
     assert res["replica_spread"] <= mod.MAX_REPLICA_SPREAD and res["groups"] == 2
     assert 0.0 <= res["active_share"] <= 1.0 and res["phantom_rate"] <= 0.01
@@ -171,24 +182,22 @@ def test_guidance_signal_probe_checks_its_replicas_and_reports(tmp_path):
 
         with np.load(npz) as st:
             assert st["dtheta"].shape == (res["states_used"], 9) and (st["active"].sum(-1) >= 2).all()
-    # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
-    suite = load_script("bench/suite.py", "suite")
+    # the suite's signal preset reads the result.json row the probe wrote (--result), and the report
+    # tabulates it
     from dexmani_warp import results as R
-    (row,) = suite.parse_signal(None, "", tmp_path, None)
+    from dexmani_warp.benchmarks.report import report
+
+    (row,) = suite_steps.read_result(None, tmp_path / "m", None)
     assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.3)")
     assert row["states_used"] == res["states_used"] and "energy_local_spearman_sem" in row
-    assert set(suite.SIGNAL_SCORES) == set(mod.SCORES)  # every score of the probe reaches the record
-    result = {"schema": R.SCHEMA, "kind": "guidance_signal", "topic": "t", "date": "2026-12-22",
-              "commit": None, "device": R.device_info("cpu"), "versions": {}, "command": ["c"],
-              "settings": {}, "figures": [row]}  # fmt: skip
-    R.write(tmp_path / "m", result)
-    report = load_script("bench/report_benchmarks.py").report
+    assert row == R.finite(mod.signal_row(res))  # the same row as the figures of --json give
+    assert all(f"{k}_gain_vs_random_sem" in row for k in mod.SCORES)  # every score reaches the record
     page = report(R.load_all(tmp_path), R.sim_defaults(), tmp_path)
     assert "The guidance's signal on the robot" in page and "| cap | random (std 0.3) |" in page
 
 
 def test_probe_groups_hold_one_object_and_cover_all():
-    mod = _load("guidance_signal")
+    mod = signal
     world_object = np.repeat(np.arange(3), 18)  # 3 objects, 2 groups of 9 each
     g = mod.object_groups(world_object, 9, 5)
     assert g.shape == (5, 9) and all(len(set(world_object[row])) == 1 for row in g)
@@ -242,7 +251,7 @@ def test_guidance_signal_takes_task_hand_and_protocol_from_the_checkpoint(tmp_pa
 
     from dexmani_warp.rl.build import BuildCfg
 
-    mod = _load("guidance_signal")
+    mod = signal
     ck = tmp_path / "checkpoint.pt"
     cfg = BuildCfg(task="rotate", hand="allegro", protocol="paper", env=["reset.joint_noise=0.2"])
     torch.save({"actor_state_dict": {}, "infos": {"build": cfg.to_dict()}}, ck)

@@ -1,4 +1,4 @@
-"""Shared timer of the benchmark scripts: median milliseconds of a callable (CUDA events on GPU)."""
+"""Timers of the benchmarks: median milliseconds of a callable (CUDA events on GPU), host syncs, parts."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Summary statistics shared by the probe scripts (bench/guidance_signal.py, bench/residual_usage.py)."""
+"""Summary statistics of the probes (guidance_signal, residual_usage, signal_ceiling)."""
 
 from __future__ import annotations
 
