@@ -12,11 +12,14 @@
     python bench/suite.py throughput --sim njmax=200 tolerance=1e-6      # the same steps on other settings
     python bench/suite.py throughput --device cpu --tiny                 # a CPU smoke run (seconds)
 
-Needs only the project installed and this checkout (the steps run bench/*.py and train/run.py from it, each in
-its own process, on ``--device``). Every step writes ``<out>/<step>/result.json`` (schema:
-``dexmani_warp/results.py``) atomically as it finishes, with its log beside it when that is small; a step
-whose result.json exists is skipped, so rerunning the same command after an interruption resumes (``--force``
-reruns; on another day pass the same ``--out``). Training steps resume their run folder (``--work``).
+Needs only the project installed (editable) and this checkout (the steps run bench/*.py and train/run.py from
+it, each in its own process, on ``--device``). A step's figures come from the files it writes (its own
+``result.json`` through ``--result``, the throughput rows of ``rows.json``, a training's run folder), never
+from its printed output (``dexmani_warp/benchmarks/suite_steps.py``). Every step ends as
+``<out>/<step>/result.json`` (schema: ``dexmani_warp/results.py``), written atomically as it finishes, with
+its log beside it when that is small; a step whose result.json exists is skipped, so rerunning the same
+command after an interruption resumes (``--force`` reruns; on another day pass the same ``--out``). Training
+steps resume their run folder (``--work``).
 ``--out`` defaults to ``results/<date>_<gpu>_<preset>`` in this checkout;
 ``python bench/report_benchmarks.py`` then regenerates docs/benchmarks.md and the README's status table from
 results/.
