@@ -1,10 +1,9 @@
 """Import the project's scripts (``train/*.py``, ``bench/*.py``, ``docs/*.py``) in tests.
 
-The scripts are not a package: each is run as ``python train/run.py``. Tests import one by path, under a
-name of its own, with its folder on ``sys.path`` while it loads (the bench scripts import their siblings, such
-as ``bench/timing.py``, as top-level modules) and registered in ``sys.modules`` (dataclasses look their module
-up by name). Each call returns a fresh module, so one test's changes to module state do not leak into
-another's.
+The scripts are not a package: each is run as ``python train/run.py``. Tests import one by path, under a name
+of its own, with its folder on ``sys.path`` while it loads (a script may import a sibling as a top-level
+module) and registered in ``sys.modules`` (dataclasses look their module up by name). Each call returns a
+fresh module, so one test's changes to module state do not leak into another's.
 """
 
 from __future__ import annotations

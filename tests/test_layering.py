@@ -61,7 +61,7 @@ def imports_of(mod: str, path: pathlib.Path, known: set[str]) -> set[str]:
     is_pkg = path.name == "__init__.py"
     package = mod if is_pkg else mod.rpartition(".")[0]
     if mod.split(".")[0] in SCRIPTS:
-        package = mod.split(".")[0]  # bench scripts import siblings by plain name (bench/ on sys.path)
+        package = mod.split(".")[0]  # a script may import a sibling by plain name (its folder on sys.path)
     out = set()
     for node in ast.walk(tree):
         if id(node) in skip:
@@ -79,7 +79,7 @@ def imports_of(mod: str, path: pathlib.Path, known: set[str]) -> set[str]:
             names = [f"{target}.{a.name}" for a in node.names] + [target]
         for n in names:
             if package in SCRIPTS and f"{package}.{n}" in known:
-                n = f"{package}.{n}"  # a sibling script, e.g. bench/timing.py
+                n = f"{package}.{n}"  # a sibling script of the same command folder
             while n and n not in known:
                 n = n.rpartition(".")[0]
             if n and n != mod:
@@ -150,3 +150,13 @@ def test_no_import_cycle():
 def test_no_upward_import():
     up = upward_edges(import_graph())
     assert not up, "imports of a higher layer (kernels < core < tasks < rl < train/bench):\n" + "\n".join(up)
+
+
+def test_bench_commands_import_no_sibling_and_leave_sys_path_alone():
+    """``bench/*.py`` are commands over ``dexmani_warp.benchmarks``: what they share lives in the package."""
+    g = import_graph()
+    siblings = sorted(f"{m} -> {d}" for m, deps in g.items() if m.startswith("bench.") for d in deps
+                      if d.startswith("bench."))  # fmt: skip
+    assert not siblings, "bench scripts importing each other:\n" + "\n".join(siblings)
+    edits = [f.name for f in sorted((ROOT / "bench").glob("*.py")) if "sys.path" in f.read_text()]
+    assert not edits, f"bench scripts editing sys.path: {edits}"
