@@ -158,3 +158,20 @@ def test_signal_preset_probes_three_tasks_and_a_checkpoint(tmp_path):
     with pytest.raises(SystemExit):  # a checkpoint that is not there stops the suite before any step
         SUITE.main(["signal", "--device", "cpu", "--tiny", "--out", str(out), "--checkpoint", str(ck)])
     assert not out.exists()
+
+
+@pytest.mark.parametrize("tiny", [True, False])
+def test_every_step_passes_only_flags_its_script_declares(tiny, tmp_path):
+    """Each step's command, at smoke and at full size, names its script and only flags that script (or the
+    shared parsers of dexmani_warp/cli.py) declares."""
+    a = argparse.Namespace(tiny=tiny, device="cuda", sim=["njmax=200"], work=str(tmp_path), checkpoint="c.pt",
+                           prior="p.pt", tactile_model="literal", protocol="paper", states=64, action_std=0.3,
+                           rounds=5, gap=2, probe_minutes=3.0)  # fmt: skip
+    shared = (ROOT / "dexmani_warp" / "cli.py").read_text()
+    for preset in suite_steps.PRESETS:
+        for step in suite_steps.steps_of(preset, a):
+            script = ROOT / step.argv[0]
+            text = script.read_text()
+            flags = {x for x in step.argv[1:] if x.startswith("--")}
+            missing = sorted(f for f in flags if f'"{f}"' not in text and f'"{f}"' not in shared)
+            assert not missing, f"{preset}/{step.name}: {script.name} declares no {missing}"
