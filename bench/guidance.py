@@ -34,7 +34,95 @@ import sys
 import torch
 
 from dexmani_warp.benchmarks.guidance import figure_rows, run
+from dexmani_warp.benchmarks.guidance_iteration import Progress
 from dexmani_warp.benchmarks.record import command_line, write_result
+
+NAMES = {"ppo": "PPO", "dexmani": "DexMani", "vt": "VT"}
+
+
+class Printer(Progress):
+    """Prints each figure of the benchmark as it is measured."""
+
+    def device(self, versions: dict) -> None:
+        libs = "  ".join(f"{k} {v}" for k, v in versions.items() if k != "device")
+        print(f"device: {versions['device']}  {libs}")
+
+    def guidance_header(self, hand, dofs, envs, candidates, prior, z_dim, energy_hidden) -> None:
+        print(f"guidance  hand={hand} D={dofs} envs={envs} candidates={candidates} prior={prior} "
+              f"(z_dim {z_dim}, energy_hidden {energy_hidden})")  # fmt: skip
+
+    def guidance_part(self, name: str, ms: float) -> None:
+        print(f"  {name:42s} {ms:8.3f} ms / control step")
+
+    def guidance_syncs(self, verdict: str) -> None:
+        print(f"  host synchronisations in the guidance step: {verdict}")
+
+    def vision_header(self, task, hand, envs, image, history, prior) -> None:
+        print(f"vision    task={task} hand={hand} envs={envs} image={image}px history={history} "
+              f"prior={prior}")  # fmt: skip
+
+    def vision_row(self, label: str, value: float, unit: str) -> None:
+        print(f"  {label:50s} {value:8.3f} {unit}", flush=True)
+
+    def encoder_cost(self, flops: float, traffic: float) -> None:
+        print(f"  encoder: {flops / 1e12:.3g} TFLOP and {traffic / 1e9:.3g} GB modelled traffic per call "
+              f"(dexmani_warp.benchmarks.guidance_vision: encoder_traffic_bytes)")  # fmt: skip
+
+    def encoder_rate(self, tflops: float, gbps: float) -> None:
+        print(f"  {'':50s} {tflops:8.3g} TFLOP/s, {gbps:.4g} GB/s", flush=True)
+
+    def compile_time(self, seconds: float) -> None:
+        print(f"  {'torch.compile of the encoder (first call)':50s} {seconds:8.1f} s")
+
+    def encoder_diff(self, diff: float) -> None:
+        print(f"  {'|z - z before| max (bf16 autocast both)':50s} {diff:8.4f}")
+
+    def iteration_header(self, args, envs: int, steps_per_iter: int) -> None:
+        print(
+            f"iteration task={args.task} hand={args.hand} envs={envs} PPO preset={args.preset} "
+            f"steps/iter={steps_per_iter} SimCfg overrides={args.sim or 'none'} "
+            f"encoder={args.encoder} runner=DexOnPolicyRunner (rl/build.py)"
+        )
+
+    def shared_encoder(self, method: str) -> None:
+        print(f"  ({method}: random weights; its encoder is the DexMani prior's, same shapes)")
+
+    def iteration_run(self, r: dict, args, syncs) -> None:
+        method, every, td, ud = r["method"], r["encode_every"], r["s_per_iter"], r["update_s"]
+        nan = "; rsl_rl NaN check on" if r["nan_check"] else ""
+        compiled = ", torch.compile" if "compile" in args.encoder else ""
+        paper = " (the paper)" if every == 1 else ""
+        enc = "" if method == "ppo" else f"encoder every {every}{compiled}{paper}; "
+        tg = r["parts_s"].get("guidance", 0.0)
+        print(
+            f"  {NAMES.get(method, method):8s} {td:8.3f} s / iteration  ({r['x_ppo']:.2f}x PPO; {enc}rollout "
+            f"{td - ud:.3f} s, update {ud:.3f} s; guidance {tg:.3f} s{nan})",
+            flush=True,
+        )
+        calls = r["calls_per_iter"]
+        for name, sec in r["rollout_split"]:  # GPU time between CUDA events; rest = rollout minus the parts
+            key = name.strip()
+            c = f" ({calls[key]:.0f} calls)" if key in calls else ""
+            print(f"      {name:28s} {sec:7.3f} s{c}", flush=True)
+        if syncs is not None:  # CUDA only
+            print(f"      host syncs in one rollout step (torch): {len(syncs)} {syncs[:3]}", flush=True)
+
+    def summary(self, rows: list[dict]) -> None:
+        """s / iteration and x PPO per run, render and encoder ms per control step."""
+        print("summary (without rsl_rl's NaN check)")
+        for r in rows:
+            if r["nan_check"]:
+                continue
+            label = r["method"] + ("" if r["method"] == "ppo" else f", z every {r['encode_every']}")
+            extra = ""
+            if "render_ms_per_step" in r:
+                extra = (
+                    f"; render {r['render_ms_per_step']:.2f} ms / step, frame history "
+                    f"{r['frame_history_ms_per_step']:.2f} ms / step, encoder {r['encoder_ms_per_call']:.2f} "
+                    f"ms / call = {r['encoder_ms_per_step']:.2f} ms / step"
+                )
+            x = f"{r['s_per_iter']:7.3f} s / iteration = {r['x_ppo']:.2f}x PPO"
+            print(f"  {label:18s} {x}{extra}", flush=True)
 
 
 def main(argv=None) -> None:
@@ -95,7 +183,7 @@ def main(argv=None) -> None:
     ap.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1) if args.device == "cpu" else None
-    out = run(args)
+    out = run(args, Printer())
     if args.json:
         from dexmani_warp.atomic import atomic_write_json
 

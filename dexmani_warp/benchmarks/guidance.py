@@ -1,14 +1,14 @@
 """The guidance benchmark (``bench/guidance.py``): the guidance cost per control step (Algorithm 1: 9
-candidates x N envs: FK, J, G+, log, energy), then the robot-vision cost (``guidance_vision``) and the
-seconds per training iteration of PPO, DexMani and VT (``guidance_iteration``). ``run`` measures what the
-arguments ask for, printing each figure as it is measured, and returns them; ``figure_rows`` turns them
-into the rows of the measurement record."""
+candidates x N envs: FK, J, G+, log, energy), then the robot-vision cost (``guidance_vision``) and the seconds
+per training iteration of PPO, DexMani and VT (``guidance_iteration``). ``run`` measures what the arguments
+ask for, reporting each figure to a ``Progress`` as it is measured, and returns them; ``figure_rows`` turns
+them into the rows of the measurement record."""
 
 from __future__ import annotations
 
 import torch
 
-from dexmani_warp.benchmarks.guidance_iteration import bench_iteration, load_prior
+from dexmani_warp.benchmarks.guidance_iteration import Progress, bench_iteration, load_prior
 from dexmani_warp.benchmarks.guidance_vision import bench_vision
 from dexmani_warp.benchmarks.timing import median_ms
 
@@ -17,7 +17,7 @@ def _timer(device: torch.device):
     return lambda fn, steps: median_ms(fn, device, steps)
 
 
-def bench_guidance(args, device, run, out: dict) -> None:
+def bench_guidance(args, device, run, out: dict, show: Progress | None = None) -> None:
     import newton
 
     from dexmani_warp.hands import add_hand, load_hand
@@ -66,12 +66,12 @@ def bench_guidance(args, device, run, out: dict) -> None:
     for fn in parts.values():  # warm-up (kernel compile, cuBLAS)
         for _ in range(3):
             fn()
-    print(f"guidance  hand={spec.name} D={D} envs={N} candidates={K + 1} prior={src} "
-          f"(z_dim {prior.z_dim}, energy_hidden {prior.config.energy_hidden})")  # fmt: skip
+    show = show or Progress()
+    show.guidance_header(spec.name, D, N, K + 1, src, prior.z_dim, prior.config.energy_hidden)
     res = out.setdefault("guidance_ms", {})
     for name, fn in parts.items():
         res[name] = run(fn, args.steps)
-        print(f"  {name:42s} {res[name]:8.3f} ms / control step")
+        show.guidance_part(name, res[name])
     if device.type == "cuda":  # prove the step never waits on the host: any synchronising op raises here
         torch.cuda.synchronize()
         torch.cuda.set_sync_debug_mode("error")
@@ -82,7 +82,7 @@ def bench_guidance(args, device, run, out: dict) -> None:
             verdict = f"FOUND: {e}"
         finally:
             torch.cuda.set_sync_debug_mode("default")
-        print(f"  host synchronisations in the guidance step: {verdict}")
+        show.guidance_syncs(verdict)
         out["guidance_host_syncs"] = verdict
 
 
@@ -102,13 +102,13 @@ def versions(device) -> dict:
     }
 
 
-def run(args) -> dict:
-    """Every figure of the guidance benchmark for the parsed ``args`` of ``bench/guidance.py`` (printed as
-    measured): {"versions", "args", "guidance_ms", "vision_ms", "iterations", ...}."""
+def run(args, show: Progress | None = None) -> dict:
+    """Every figure of the guidance benchmark for the parsed ``args`` of ``bench/guidance.py``, each reported
+    to ``show`` as it is measured: {"versions", "args", "guidance_ms", "vision_ms", "iterations", ...}."""
     device = torch.device(args.device)
     out = {"versions": versions(device), "args": vars(args)}
-    libs = "  ".join(f"{k} {v}" for k, v in out["versions"].items() if k != "device")
-    print(f"device: {out['versions']['device']}  {libs}")
+    show = show or Progress()
+    show.device(out["versions"])
     run = _timer(device)
     env, priors = None, {}
     if args.vision_envs > 0 or args.iterations > 0:
@@ -122,9 +122,9 @@ def run(args) -> dict:
         priors["dexmani"], src = load_prior(args.prior, "dexmani", device)
     with torch.inference_mode():
         if args.num_envs > 0:
-            bench_guidance(args, device, run, out)
+            bench_guidance(args, device, run, out, show)
         if args.vision_envs > 0:
-            bench_vision(args, device, run, env, priors["dexmani"], src, out)
+            bench_vision(args, device, run, env, priors["dexmani"], src, out, show)
     if args.iterations > 0:
         if env.num_envs != args.iter_envs:
             from dexmani_warp.tasks import make_env
@@ -135,7 +135,7 @@ def run(args) -> dict:
                 args.task, args.hand, num_envs=args.iter_envs, device=str(device),
                 sim=sim_cfg_from_strings(args.sim),
             )  # fmt: skip
-        bench_iteration(args, device, env, priors, out)
+        bench_iteration(args, device, env, priors, out, show)
     return out
 
 

@@ -12,6 +12,28 @@ import torch
 from dexmani_warp.benchmarks.timing import PartTimer, host_syncs
 
 
+class Progress:
+    """What the guidance benchmark reports as it measures (every figure is also in its result); these
+    methods do nothing, ``bench/guidance.py`` prints them."""
+
+    def device(self, versions: dict) -> None: ...
+    def guidance_header(self, hand: str, dofs: int, envs: int, candidates: int, prior: str, z_dim: int,
+                        energy_hidden: int) -> None: ...  # fmt: skip
+    def guidance_part(self, name: str, ms: float) -> None: ...
+    def guidance_syncs(self, verdict: str) -> None: ...
+    def vision_header(self, task: str, hand: str, envs: int, image: int, history: int,
+                      prior: str) -> None: ...  # fmt: skip
+    def vision_row(self, label: str, value: float, unit: str) -> None: ...
+    def encoder_cost(self, flops: float, traffic: float) -> None: ...
+    def encoder_rate(self, tflops: float, gbps: float) -> None: ...
+    def compile_time(self, seconds: float) -> None: ...
+    def encoder_diff(self, diff: float) -> None: ...
+    def iteration_header(self, args, envs: int, steps_per_iter: int) -> None: ...
+    def shared_encoder(self, method: str) -> None: ...
+    def iteration_run(self, row: dict, args, syncs: list[str] | None) -> None: ...
+    def summary(self, rows: list[dict]) -> None: ...
+
+
 def load_prior(path: str | None, variant: str, device):
     from dexmani_warp.prior.config import make_config
     from dexmani_warp.prior.frozen import FrozenPrior, default_prior_path, load_frozen_prior
@@ -53,7 +75,7 @@ def runner_class():
     return BenchRunner
 
 
-def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
+def bench_iteration(args, device, env, priors: dict, out: dict, show: Progress | None = None) -> None:
     """Wall time per rsl_rl iteration, PPO vs DexMani vs VT (one env, same PPO settings); their parts.
 
     Each run is assembled by ``rl/build.py``'s ``build`` around the shared task env and stepped by the
@@ -71,11 +93,8 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
         elif m != "ppo":
             runs.append((m, every))
     nan_runs = [(m, e, True) for m, e in (runs[0], runs[-1])] if args.nan_check else []
-    print(
-        f"iteration task={args.task} hand={args.hand} envs={env.num_envs} PPO preset={args.preset} "
-        f"steps/iter={ppo_preset(args.preset).num_steps_per_env} SimCfg overrides={args.sim or 'none'} "
-        f"encoder={args.encoder} runner=DexOnPolicyRunner (rl/build.py)"
-    )
+    show = show or Progress()
+    show.iteration_header(args, env.num_envs, ppo_preset(args.preset).num_steps_per_env)
     rows = out.setdefault("iterations", [])
     runner_cls = runner_class()
     tp = {}  # PPO's s / iteration, per NaN-check setting
@@ -89,7 +108,7 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
                 dex = priors.get("dexmani")
                 if src == "random weights" and dex is not None and same_encoder(prior, dex):
                     prior.encoder = dex.encoder  # timing only: the compiled encoder is reused, no recompile
-                    print(f"  ({method}: random weights; its encoder is the DexMani prior's, same shapes)")
+                    show.shared_encoder(method)
                 priors[method] = prior
             set_encoder(prior, args.encoder, device)  # also drops graphs of the previous run's buffers
         bcfg = BuildCfg(
@@ -153,19 +172,8 @@ def bench_iteration(args, device, env, priors: dict, out: dict) -> None:
             r["encoder_ms_per_step"] = 1e3 * tot["encoder"] / steps
         r["rollout_split"] = rollout_split(td - ud, tot)
         rows.append(r)
-        name = {"ppo": "PPO", "dexmani": "DexMani", "vt": "VT"}.get(method, method)
-        nan = "; rsl_rl NaN check on" if nan_check else ""
-        compiled = ", torch.compile" if "compile" in args.encoder else ""
-        paper = " (the paper)" if every_m == 1 else ""
-        enc = "" if method == "ppo" else f"encoder every {every_m}{compiled}{paper}; "
-        tg = tot.get("guidance", 0.0)
-        print(
-            f"  {name:8s} {td:8.3f} s / iteration  ({r['x_ppo']:.2f}x PPO; {enc}rollout {td - ud:.3f} s, "
-            f"update {ud:.3f} s; guidance {tg:.3f} s{nan})",
-            flush=True,
-        )
-        _print_rollout_split(r["rollout_split"], calls, syncs)
-    _print_summary(rows)
+        show.iteration_run(r, args, syncs)
+    show.summary(rows)
 
 
 def rollout_split(rollout: float, tot: dict) -> list[tuple[str, float]]:
@@ -187,30 +195,3 @@ def rollout_split(rollout: float, tot: dict) -> list[tuple[str, float]]:
     known = tot["task env.step"] + vision + tot.get("guidance", 0.0)
     rows.append(("rest (policy, storage, obs)", rollout - known))
     return rows
-
-
-def _print_rollout_split(split: list[tuple[str, float]], calls: dict, syncs: list[str] | None) -> None:
-    for name, sec in split:
-        key = name.strip()
-        c = f" ({calls[key]:.0f} calls)" if key in calls else ""
-        print(f"      {name:28s} {sec:7.3f} s{c}", flush=True)
-    if syncs is not None:  # CUDA only
-        print(f"      host syncs in one rollout step (torch): {len(syncs)} {syncs[:3]}", flush=True)
-
-
-def _print_summary(rows: list[dict]) -> None:
-    """The issue's figures: s / iteration and x PPO per run, render and encoder ms per control step."""
-    print("summary (without rsl_rl's NaN check)")
-    for r in rows:
-        if r["nan_check"]:
-            continue
-        label = r["method"] + ("" if r["method"] == "ppo" else f", z every {r['encode_every']}")
-        extra = ""
-        if "render_ms_per_step" in r:
-            extra = (
-                f"; render {r['render_ms_per_step']:.2f} ms / step, frame history "
-                f"{r['frame_history_ms_per_step']:.2f} ms / step, encoder {r['encoder_ms_per_call']:.2f} "
-                f"ms / call = {r['encoder_ms_per_step']:.2f} ms / step"
-            )
-        x = f"{r['s_per_iter']:7.3f} s / iteration = {r['x_ppo']:.2f}x PPO"
-        print(f"  {label:18s} {x}{extra}", flush=True)

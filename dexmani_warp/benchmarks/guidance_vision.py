@@ -10,7 +10,7 @@ import time
 
 import torch
 
-from dexmani_warp.benchmarks.guidance_iteration import set_encoder
+from dexmani_warp.benchmarks.guidance_iteration import Progress, set_encoder
 
 
 def encoder_flops(cfg) -> float:
@@ -56,7 +56,7 @@ def _encode_before(prior, rgb, tactile):
         return enc.norm(y).mean(1).float()
 
 
-def bench_vision(args, device, run, env, prior, src: str, out: dict) -> None:
+def bench_vision(args, device, run, env, prior, src: str, out: dict, show: Progress | None = None) -> None:
     import warp as wp
 
     from dexmani_warp.interop import warp_stream
@@ -67,14 +67,15 @@ def bench_vision(args, device, run, env, prior, src: str, out: dict) -> None:
     S, H, N = cfg.image_size, cfg.history, env.num_envs
     res = out.setdefault("vision_ms", {})
     labels = out.setdefault("vision_labels", {})
-    print(f"vision    task={args.task} hand={args.hand} envs={N} image={S}px history={H} prior={src}")
+    show = show or Progress()
+    show.vision_header(args.task, args.hand, N, S, H, src)
 
     def row(key: str, label: str, fn, unit: str = "ms / control step") -> float:
         for _ in range(2):  # warm-up: kernel compile; graphs are recorded by the first or second call
             fn()
         res[key] = run(fn, args.steps)
         labels[key] = label.strip()
-        print(f"  {label:50s} {res[key]:8.3f} {unit}", flush=True)
+        show.vision_row(label, res[key], unit)
         return res[key]
 
     cam = RobotCamera(env, CameraConfig(), image_size=S)
@@ -121,15 +122,14 @@ def bench_vision(args, device, run, env, prior, src: str, out: dict) -> None:
 
     flops, traffic = N * encoder_flops(cfg), encoder_traffic_bytes(cfg, N)
     out["encoder_tflop_per_call"], out["encoder_modelled_gb_per_call"] = flops / 1e12, traffic / 1e9
-    print(f"  encoder: {flops / 1e12:.3g} TFLOP and {traffic / 1e9:.3g} GB modelled traffic per call "
-          f"(dexmani_warp.benchmarks.guidance_vision: encoder_traffic_bytes)")  # fmt: skip
+    show.encoder_cost(flops, traffic)
     rgb, tti = hist.rgb, hist.time_index
     tac_h = hist.tactile
 
     def enc_row(key: str, label: str, fn) -> None:
         ms = row(key, label, fn, unit="ms / call")
         res[key + "_tflops"], res[key + "_gbps"] = flops / ms / 1e9, traffic / ms / 1e6
-        print(f"  {'':50s} {flops / ms / 1e9:8.3g} TFLOP/s, {traffic / ms / 1e6:.4g} GB/s", flush=True)
+        show.encoder_rate(flops / ms / 1e9, traffic / ms / 1e6)
 
     def encode():
         return prior.encode(rgb, tac_h, time_index=tti)
@@ -149,7 +149,7 @@ def bench_vision(args, device, run, env, prior, src: str, out: dict) -> None:
         prior.compile_encoder()
         encode()  # first call compiles
         res["compile_s"] = time.perf_counter() - t
-        print(f"  {'torch.compile of the encoder (first call)':50s} {res['compile_s']:8.1f} s")
+        show.compile_time(res["compile_s"])
         enc_row("encoder_compiled", "encoder, torch.compile", encode)
         if cuda:
             prior.capture_encoder(True)
@@ -159,5 +159,5 @@ def bench_vision(args, device, run, env, prior, src: str, out: dict) -> None:
         z_old = _encode_before(prior, *ordered)
         res["encoder_max_abs_diff_vs_before"] = float((z_new - z_old).abs().max())
         diff = res["encoder_max_abs_diff_vs_before"]
-        print(f"  {'|z - z before| max (bf16 autocast both)':50s} {diff:8.4f}")
+        show.encoder_diff(diff)
     set_encoder(prior, args.encoder, device)  # as the iteration runs use it
