@@ -4,8 +4,9 @@
         --json signal.json --states-out states.npz
     python bench/guidance_signal.py --random --device cpu --groups 2 --rounds 1 --warmup 4   # tiny CPU check
 
-The worlds form G groups of C = K + 1 = 9 worlds that hold the same object. All worlds run a policy (a PPO
-checkpoint's mean action, or random actions N(0, s^2)) for ``--warmup`` control steps. Then, each round:
+The worlds form G groups of C = K + 1 = 9 worlds that hold the same object. All worlds run a policy (the
+mean action of a PPO or a DexMani checkpoint, or random actions N(0, s^2)) for ``--warmup`` control steps.
+Then, each round:
 
 1. every group picks a source world, one with >= 2 sensed contacts where the group has one (the states on
    which the guidance speaks), and its other worlds become exact replicas of it
@@ -62,7 +63,8 @@ from dexmani_warp.registry import task_names
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     src = ap.add_mutually_exclusive_group(required=True)
-    src.add_argument("--checkpoint", help="PPO checkpoint.pt whose mean action makes the states")
+    src.add_argument("--checkpoint", help="PPO or DexMani checkpoint.pt whose mean action makes the states "
+                     "(a DexMani policy acts on its own observations, guidance bias included)")  # fmt: skip
     src.add_argument("--random", action="store_true", help="states from random actions N(0, --action-std)")
     ap.add_argument("--action-std", type=float, default=0.8, help="std of --random actions (0.8)")
     ap.add_argument("--task", default=None, choices=task_names(),

@@ -30,26 +30,43 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float:
     return float(spearmanr(x, y).statistic)
 
 
+#: methods whose checkpoints make the probe's states: PPO's actor, or DexMani's base + residual, whose
+#: observations carry its own guidance bias (on the probe's env, with the checkpoint's guidance settings)
+POLICY_METHODS = ("ppo", "dexmani")
+
+
 def checkpoint_cfg(checkpoint: str, device: str):
-    """-> (BuildCfg, checkpoint dict) of a PPO checkpoint (``train/run.py``'s checkpoint.pt)."""
+    """-> (BuildCfg, checkpoint dict) of a PPO or DexMani checkpoint (``train/run.py``'s checkpoint.pt)."""
     from dexmani_warp.rl.build import checkpoint_build_cfg
     from dexmani_warp.rl.runner import read_checkpoint
 
     ckpt = read_checkpoint(checkpoint)
-    cfg = checkpoint_build_cfg(checkpoint, ckpt.get("infos") or {}, device=device)
-    if cfg.method != "ppo":
-        raise ValueError(f"--checkpoint {checkpoint}: a {cfg.method} checkpoint (the probe takes PPO states)")
+    cfg = checkpoint_build_cfg(checkpoint, ckpt.get("infos") or {}, device=device, compile_encoder=False)
+    if cfg.method not in POLICY_METHODS:
+        raise ValueError(
+            f"--checkpoint {checkpoint}: a {cfg.method} checkpoint "
+            f"(the probe takes {', '.join(POLICY_METHODS)})"
+        )
     return cfg, ckpt
 
 
 def load_policy(cfg, ckpt: dict, env, device: str):
-    """Mean action of a PPO checkpoint on ``env``'s observations (its actor only: the probe's env may give
-    the critic other inputs than training did)."""
+    """-> (mean action of the checkpoint, the env it acts on). PPO: its actor on ``env``'s observations
+    (actor only: the probe's env may give the critic other inputs than training did). DexMani: the
+    checkpoint's method wrapper around ``env`` (``rl.build.build``: frame history, z, m_t, its guidance
+    bias) and its base + residual actor; the probe then steps the wrapper when the policy acts."""
+    from dexmani_warp.rl.build import build
     from dexmani_warp.rl.runner import DexOnPolicyRunner
 
-    runner = DexOnPolicyRunner(env, cfg.ppo().to_runner_cfg(run_name="probe"), log_dir=None, device=device)
+    if cfg.method == "ppo":
+        runner_cfg = cfg.ppo().to_runner_cfg(run_name="probe")
+        runner = DexOnPolicyRunner(env, runner_cfg, log_dir=None, device=device)
+        acting = env
+    else:
+        built = build(cfg, env=env)  # the checkpoint's own prior and guidance settings
+        runner, acting = built.runner, built.train_env
     runner.alg.load(ckpt, {"actor": True}, True)
-    return runner.get_inference_policy(device=device)
+    return runner.get_inference_policy(device=device), acting
 
 
 def resolve_source(args) -> tuple:
@@ -128,18 +145,25 @@ def probe(args) -> tuple[dict, dict]:
     groups = torch.as_tensor(object_groups(env.world_object.cpu().numpy(), C, G), device=device)
     check, probed = groups[0], groups[1:]
     A, S = env.num_actions, args.groups
-    policy = load_policy(cfg, ckpt, env, device) if cfg is not None else None
+    policy, acting = load_policy(cfg, ckpt, env, device) if cfg is not None else (None, env)
     gen = torch.Generator(device=device).manual_seed(args.seed)
     noise = env.cfg.action_noise
 
-    def act() -> torch.Tensor:
+    # a DexMani policy's output is rsl_rl's action (a0, Δa, ...) that its wrapper executes as a0 + λ Δa
+    executed = getattr(acting, "executed_action", lambda u: u.clamp(-1, 1))
+
+    def policy_output() -> torch.Tensor:
         if policy is None:
             return (args.action_std * torch.randn(N, A, device=device, generator=gen)).clamp(-1, 1)
-        return policy(env.get_observations()).clamp(-1, 1)
+        return policy(acting.get_observations())
+
+    def act() -> torch.Tensor:
+        """[N, A] the action the policy executes now, in [-1, 1]."""
+        return executed(policy_output())
 
     t_start = time.time()
     for _ in range(args.warmup):
-        env.step(act())
+        acting.step(policy_output())
     rows = {f: [] for f in FIGURES}
     keep: dict[str, list] = {}
     spread, rounds, active_all, contacts_all = 0.0, 0, [], []
@@ -220,7 +244,7 @@ def probe(args) -> tuple[dict, dict]:
         if len(rows["spread"]) >= args.min_states or time.time() - t_start > 60.0 * args.max_minutes:
             break
         for _ in range(args.gap):
-            env.step(act())
+            acting.step(policy_output())
     states = {k: np.concatenate(v) for k, v in keep.items()}
     result = {k: mean_sem(v) for k, v in rows.items()}
     result.update(

@@ -240,6 +240,22 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     assert res["method"] == "dexmani" and res["states"] == 6
     assert set(res["db_gain"]) == {"mean", "sem", "n"}
     assert res["std_residual"] > 0
+    # the signal probe on the DexMani policy's own states: it acts through its own wrapper (z, m_t, b)
+    sig = tmp_path / "signal.json"
+    _load("guidance_signal").main(["--checkpoint", str(out / "checkpoint.pt"), "--prior", str(prior),
+              "--device", "cpu", "--groups", "1", "--rounds", "1", "--warmup", "2", "--k-steps", "1",
+              "--json", str(sig)])  # fmt: skip
+    got = json.loads(sig.read_text())
+    assert got["replica_spread"] <= signal.MAX_REPLICA_SPREAD and got["settings"]["checkpoint"]
+    import torch
+
+    from dexmani_warp.rl.build import BuildCfg
+
+    vt = tmp_path / "vt.pt"
+    build = BuildCfg(method="vt", prior=str(prior)).to_dict()
+    torch.save({"actor_state_dict": {}, "infos": {"build": build}}, vt)
+    with pytest.raises(ValueError, match="a vt checkpoint"):
+        signal.checkpoint_cfg(str(vt), "cpu")
 
 
 def test_guidance_signal_takes_task_hand_and_protocol_from_the_checkpoint(tmp_path):
