@@ -33,14 +33,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_script():
-    """``train/run.py`` as a module: its argument defaults (``parse_args([])``) and ``write_curve``."""
-    import importlib.util
+    """The training command's module (``dexmani_warp.commands.train``): its argument defaults
+    (``parse_args([])``), ``plan_run`` and ``write_curve``."""
+    from dexmani_warp.commands import train
 
-    spec = importlib.util.spec_from_file_location("train_run_script", ROOT / "train" / "run.py")
-    run = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = run  # (its dataclasses look the module up)
-    spec.loader.exec_module(run)
-    return run
+    return train
 
 
 NOT_IN_COMMAND = ("resume", "overwrite")  # how the folder was (re)opened, not what was trained

@@ -174,6 +174,7 @@ def test_guidance_signal_probe_checks_its_replicas_and_reports(tmp_path):
     # the suite's signal preset reads the same file into a result.json row, and the report tabulates it
     suite = load_script("bench/suite.py", "suite")
     from dexmani_warp import results as R
+
     (row,) = suite.parse_signal(None, "", tmp_path, None)
     assert (row["task"], row["hand"], row["states_from"]) == ("cap", "leap", "random (std 0.3)")
     assert row["states_used"] == res["states_used"] and "energy_local_spearman_sem" in row
@@ -219,7 +220,8 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
                       decoder_heads=2, context_hidden=32, energy_hidden=32)  # fmt: skip
     prior = tmp_path / "p.pt"
     export_frozen(PriorModel(cfg), prior)
-    run = load_script("train/run.py")
+    from dexmani_warp.commands import train as run
+
     out = tmp_path / "run"
     tiny = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--iterations", "1"]
     tiny += ["--episode-length", "6"]

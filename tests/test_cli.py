@@ -120,10 +120,10 @@ def test_start_up_is_quiet_unless_verbose(tmp_path):
 # ---- the common flags -------------------------------------------------------------------------------------
 #: commands that take one world count: their older name of it, kept as an alias of --num-envs
 WORLD_COUNT = {
-    "train/run.py": (),
-    "train/experiments.py": (),
-    "train/evaluate.py": (),
-    "train/record.py": ("--worlds",),
+    "dexmani_warp.commands.train": (),
+    "dexmani_warp.commands.experiments": (),
+    "dexmani_warp.commands.evaluate": (),
+    "dexmani_warp.commands.record": ("--worlds",),
     "bench/guidance.py": ("--envs",),
     "bench/sim_profile.py": ("--envs",),
     "bench/prior.py": ("--envs",),
@@ -141,8 +141,8 @@ DEVICE = {
     "bench/suite.py": None,
     "bench/guidance_signal.py": None,
     "bench/sim_throughput.py": None,
-    "train/evaluate_prior.py": "auto",
-    "train/pretrain.py": "auto",
+    "dexmani_warp.commands.evaluate_prior": "auto",
+    "dexmani_warp.commands.pretrain": "auto",
     "dexmani_warp.human.dataset": None,
     "dexmani_warp.tasks.static_load": "cpu",
 }

@@ -16,7 +16,6 @@ import subprocess
 import sys
 
 import pytest
-from script_loader import load_script
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
@@ -244,7 +243,8 @@ def test_a_training_run_killed_between_checkpoints_resumes(tmp_path, monkeypatch
     assert proc.returncode == -signal.SIGKILL
     n = read_checkpoint(out / "checkpoint.pt")["infos"]["next_iter"]
     assert n >= 2
-    run = load_script("train/run.py")
+    from dexmani_warp.commands import train as run
+
     for k in ("RANK", "LOCAL_RANK", "WORLD_SIZE"):
         monkeypatch.delenv(k, raising=False)
     assert run.main([*tiny, "--iterations", "1", "--resume"]) == 0  # one more

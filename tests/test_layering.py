@@ -132,7 +132,8 @@ def test_the_graph_is_read():
     assert "dexmani_warp.tasks.make_env" not in g  # names resolve to modules
     assert "dexmani_warp.tasks.base" in g["dexmani_warp.tasks"]
     assert "dexmani_warp.rl.guidance" in g["dexmani_warp.rl.methods"]  # relative import
-    assert "dexmani_warp.objects.loader" in g["train.run"]  # a lazy import inside a function counts
+    assert "dexmani_warp.objects.loader" in g["dexmani_warp.commands.train_plan"]  # a lazy import counts
+    assert "dexmani_warp.commands.train" in g["train.run"]  # a thin wrapper imports its command
 
 
 def test_the_checker_finds_cycles_and_upward_edges():
@@ -150,3 +151,19 @@ def test_no_import_cycle():
 def test_no_upward_import():
     up = upward_edges(import_graph())
     assert not up, "imports of a higher layer (kernels < core < tasks < rl < train/bench):\n" + "\n".join(up)
+
+
+#: the scripts that import only installed modules: train/ (thin wrappers of dexmani_warp.commands) and
+#: bench/train_result.py; the other bench/ scripts still put bench/ on sys.path for their siblings
+NO_PATH_LOADING = (*sorted((ROOT / "train").glob("*.py")), ROOT / "bench" / "train_result.py")
+
+
+def test_scripts_load_no_module_by_path():
+    """No script loads another by file path (importlib's spec_from_file_location) or edits sys.path."""
+    found = []
+    for f in NO_PATH_LOADING:
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"), str(f))):
+            text = ast.unparse(node) if isinstance(node, (ast.Attribute, ast.Name)) else ""
+            if text.endswith("spec_from_file_location") or text.startswith("sys.path"):
+                found.append(f"{f.relative_to(ROOT)}:{node.lineno}: {text}")
+    assert not found, "\n".join(sorted(set(found)))

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import importlib.util
 import pathlib
 import subprocess
 import sys
 
 import pytest
-from script_loader import load_script
 
 from dexmani_warp import registry
 from dexmani_warp.hands.registry import BUILTIN, TRANSFER_HANDS
@@ -115,20 +115,29 @@ def toy():
     registry.unregister_method("toy-m")
 
 
+def _fresh(name: str):
+    """A new copy of the module ``name``, outside ``sys.modules``: its tables are read from the registries
+    now (with the toy entries), and the imported module keeps its own."""
+    spec = importlib.util.find_spec(name)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
 def test_a_registered_task_reaches_every_command(toy):
     from dexmani_warp.tasks import task_cfg
 
     cfg = task_cfg("toy")
     assert cfg.task == "toy" and cfg.episode_length == 500  # Unscrew Cap's settings under the new name
 
-    run = load_script("train/run.py")
+    run = _fresh("dexmani_warp.commands.train_plan")
     p = run._parser()
     assert "toy" in _choices(p, "--task") and "toy-m" in _choices(p, "--method")
     args = run.parse_args(["--task", "toy", "--method", "toy-m", "--guidance", "zero", "--prior", __file__])
     assert run.resolve_method(args) == ("toy-m", "zero", __file__)  # guided: --guidance is accepted
     assert run.run_tag("toy-m", "zero") == "toy-m-zero"
 
-    exp = load_script("train/experiments.py")
+    exp = _fresh("dexmani_warp.commands.experiments")
     runs = exp.grid_runs("table1", 1)
     assert {(r.task, r.method, r.guidance) for r in runs} >= {
         ("toy", "ppo", None),
@@ -136,7 +145,7 @@ def test_a_registered_task_reaches_every_command(toy):
     }
     assert exp.budgets()["toy"] == 1_000
 
-    rep = load_script("train/report.py")
+    rep = _fresh("dexmani_warp.commands.report_runs")
     assert rep.TASK_NAMES["toy"] == "Toy Task"
     assert rep.METHOD_NAMES[("toy-m", "energy")] == "Toy Method"
     assert ("toy-m", "energy") in rep.T1_ROWS

@@ -13,9 +13,9 @@ TR = load_script("bench/train_result.py", "train_result")
 ARGS = dict(
     task="cap", hand="leap", method="ppo", guidance=None, prior=None, preset="throughput", num_envs=256,
     iterations=400, device="cpu", out="runs/x", resume=True, overwrite=False, max_minutes=None, save_every=10,
-    eval_envs=None, no_eval=True, eval_episodes=None, eval_seeds=3, eval_policy="both", episode_length=None,
-    protocol="paper", env=[], seed=1, encode_every=1, compile_encoder=None, objects_root="", video=False,
-    sim=[], debug=False,
+    eval_envs=None, no_eval=True, eval_episodes=None, eval_seeds=None, eval_policy="both",
+    episode_length=None, protocol="paper", env=[], seed=1, encode_every=1, compile_encoder=None,
+    objects_root="", video=False, sim=[], debug=False,
 )  # fmt: skip
 CURVE = [
     {

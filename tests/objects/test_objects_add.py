@@ -10,7 +10,6 @@ import pytest
 import torch
 import trimesh
 import warp as wp
-from script_loader import load_script
 
 from dexmani_warp.objects import add
 from dexmani_warp.objects.loader import load_manifest
@@ -149,7 +148,9 @@ def test_errors_leave_the_folder_unchanged(meshes, tmp_path):
 
 
 def _run_py():
-    return load_script("train/run.py")
+    from dexmani_warp.commands import train
+
+    return train
 
 
 @pytest.mark.slow
@@ -176,7 +177,7 @@ def test_run_trains_and_evaluates_on_an_added_folder(meshes, tmp_path, monkeypat
     assert run.main([*tiny, "--eval-envs", "2", "--eval-policy", "mean"]) == 0
     ev = json.loads((out / "eval.json").read_text())
     assert set(ev["seen"]["per_object"]) == {"box"} and set(ev["unseen"]["per_object"]) == {"torus"}
-    assert 0.0 <= ev["unseen"]["success_rate"] <= 1.0 and ev["unseen"]["episodes"] == 2
+    assert 0.0 <= ev["unseen"]["success_rate"] <= 1.0 and ev["unseen"]["episodes"] == 2  # quick: 2 per mesh
 
 
 def test_a_tall_can_stands_on_its_base_and_the_frame_is_printed(meshes, tmp_path, capsys):

@@ -3,6 +3,7 @@ import math
 import torch
 from script_loader import load_script
 
+from dexmani_warp.commands import evaluate_prior as evaluate_prior_command
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
 from dexmani_warp.prior.model import PriorModel
 from dexmani_warp.prior.synthetic import SyntheticWindows, synthetic_batch
@@ -41,9 +42,7 @@ def test_evaluate_cli_and_bench_smoke(tiny, tmp_path, capsys):
     from dexmani_warp.prior.frozen import export_frozen
 
     export_frozen(PriorModel(tiny("dexmani")), tmp_path / "frozen.pt")
-    assert (
-        load_script("train/evaluate_prior.py").main([str(tmp_path / "frozen.pt"), "--synthetic", "32"]) == 0
-    )
+    assert evaluate_prior_command.main([str(tmp_path / "frozen.pt"), "--synthetic", "32"]) == 0
     report = json.loads((tmp_path / "eval.json").read_text())
     assert report["variant"] == "dexmani" and (tmp_path / "landscape.png").stat().st_size > 1000
     assert load_script("bench/prior.py").main(["--tiny", "--json"]) == 0

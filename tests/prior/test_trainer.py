@@ -2,7 +2,6 @@ import json
 
 import pytest
 import torch
-from script_loader import load_script
 
 from dexmani_warp.prior.frozen import load_frozen_prior
 from dexmani_warp.prior.synthetic import SyntheticWindows
@@ -40,7 +39,8 @@ def test_train_budget_resume_and_export(tiny, tmp_path):
 
 
 def test_pretrain_cli_synthetic(tmp_path, capsys):
-    mod = load_script("train/pretrain.py")
+    from dexmani_warp.commands import pretrain as mod
+
     rc = mod.main(
         [
             "--variant",

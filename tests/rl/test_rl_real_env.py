@@ -1,6 +1,6 @@
 """On the real task env (LEAP + Unscrew Cap, 2 envs): kinematics agree with the env's, DexMani trains.
 
-The export command on a trained checkpoint is tested in tests/test_train_export.py."""
+The export command on a trained checkpoint is tested in tests/commands/test_export.py."""
 
 import pytest
 import torch

@@ -1,4 +1,5 @@
-"""train/run.py end to end on CPU: PPO and DexMani runs, resume, evaluation, method errors, 2-process gloo."""
+"""dexmani_warp.commands.train (train/run.py) end to end on CPU: PPO and DexMani runs, resume, the final
+evaluation, method errors, 2-process gloo."""
 
 import json
 import os
@@ -10,10 +11,9 @@ import types
 
 import pytest
 import torch
-from script_loader import load_script
 
 torch.set_num_threads(1)
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 RUN = ROOT / "train" / "run.py"
 sys.path.insert(0, str(ROOT / "tests" / "rl"))  # the RL tests' small prior helpers
 from rl_priors import tiny_frozen_prior  # noqa: E402
@@ -24,7 +24,9 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 
 def _load():
-    return load_script(RUN)
+    from dexmani_warp.commands import train
+
+    return train
 
 
 def _tiny_prior(path, variant: str = "dexmani") -> str:
@@ -70,8 +72,8 @@ def test_train_resume_evaluate(tmp_path, capsys):
     assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
 
     # the mean action only: both policies (the default) are evaluated in test_baselines_train_and_evaluate,
-    # test_dexmani_trains_and_evaluates_through_its_wrapper and tests/test_evaluate.py
-    argv = ["--iterations", "1", "--resume", "--eval-envs", "2", "--eval-episodes", "1", "--eval-seeds", "1"]
+    # test_dexmani_trains_and_evaluates_through_its_wrapper and tests/evaluation/test_protocol.py
+    argv = ["--iterations", "1", "--resume", "--eval-envs", "16", "--eval-episodes", "1", "--eval-seeds", "1"]
     argv += ["--eval-policy", "mean"]
     with pytest.raises(
         SystemExit, match="trained with --protocol default, the command line gives --protocol paper"
@@ -91,10 +93,11 @@ def test_train_resume_evaluate(tmp_path, capsys):
     curve = json.load(open(os.path.join(out, "curve.json")))
     assert [r["iteration"] for r in curve] == [1, 2, 3]
     assert all(0.0 <= r["phantom_rate"] <= 0.01 for r in curve[2:])  # the default sensor model
-    protocol = json.load(open(os.path.join(out, "eval_1x1.json")))  # train/evaluate.py's, called at the end
+    protocol = json.load(open(os.path.join(out, "eval_1x1.json")))  # the evaluation protocol's report
     assert protocol["run"]["protocol"] == "default" and protocol["settings"]["episodes_per_object"] == 1
-    ev = json.load(open(os.path.join(out, "eval.json")))
-    assert {"seen", "unseen"} <= set(ev) and ev["unseen"]["episodes"] == 2
+    ev = json.load(open(os.path.join(out, "eval.json")))  # its figures
+    assert {"seen", "unseen"} <= set(ev) and ev["unseen"]["episodes"] == 4  # 1 per unseen cap
+    assert ev["source"] == "eval_1x1.json" and ev["seen"]["episodes"] == 10
     assert 0.0 <= ev["seen"]["success_rate"] <= 1.0
     # the checkpoint belongs to ppo: resuming it as another method is refused before any loading
     prior = _tiny_prior(tmp_path / "p.pt")
@@ -224,7 +227,7 @@ def test_dexmani_trains_and_evaluates_through_its_wrapper(tmp_path, monkeypatch)
         "--iterations",
         "1",
         "--eval-envs",
-        "2",
+        "16",
     ]
     assert run.main(argv) == 0
     ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
@@ -233,9 +236,11 @@ def test_dexmani_trains_and_evaluates_through_its_wrapper(tmp_path, monkeypatch)
     assert "log_stdr" in actor and any(k.startswith("res.") for k in actor)  # the residual actor, not an MLP
     ev = json.load(open(os.path.join(out, "eval.json")))
     assert ev["method"] == {"method": "dexmani", "guidance": "energy", "prior": prior}
-    assert ev["seen"]["episodes"] == ev["unseen"]["episodes"] == 2
-    # both splits went through rewrap, once per evaluated policy (default --eval-policy both: mean, sampled)
-    assert [e.cfg.split for e in stepped] == ["seen", "unseen", "seen", "unseen"]
+    # the quick evaluation on the CPU: 2 episodes per object (10 seen caps, 4 unseen), one seed
+    assert (ev["seen"]["episodes"], ev["unseen"]["episodes"], ev["source"]) == (20, 8, "eval_quick.json")
+    # every split's env went through the method wrapper, once per evaluated policy (default --eval-policy
+    # both: mean, sampled); the first one is wrapped when the policy is rebuilt on it, the others rewrapped
+    assert [e.cfg.split for e in stepped] == ["unseen", "seen", "unseen"]
 
 
 @pytest.mark.parametrize("method", ["vt", "vta-e"])
@@ -245,11 +250,11 @@ def test_baselines_train_and_evaluate(tmp_path, method):
     prior = _tiny_prior(tmp_path / f"{method}.pt", method)
     out = tmp_path / method
     argv = ["--method", method, "--prior", prior, *TINY, "--out", str(out), "--iterations", "1"]
-    assert run.main([*argv, "--eval-envs", "2", "--eval-policy", "both"]) == 0
+    assert run.main([*argv, "--eval-envs", "16", "--eval-policy", "both"]) == 0
     ev = json.load(open(out / "eval.json"))
-    assert ev["method"]["method"] == method and ev["unseen"]["episodes"] == 2
+    assert ev["method"]["method"] == method and ev["unseen"]["episodes"] == 8
     assert (ev["seen"]["policy"], ev["seen_sampled"]["policy"]) == ("mean", "sample")
-    assert ev["unseen_sampled"]["episodes"] == 2
+    assert ev["unseen_sampled"]["episodes"] == 8
     assert ev["method"]["guidance"] == ("energy" if method == "vta-e" else None)
     actor = torch.load(out / "checkpoint.pt", weights_only=False)["actor_state_dict"]
     assert ("log_stdr" in actor) == (method == "vta-e")
@@ -325,6 +330,10 @@ def test_two_gloo_processes_then_resume_in_one(tmp_path):
             str(tmp_path / f"out{rank}"),
             "--seed",
             "3",
+            "--eval-envs",
+            "16",
+            "--eval-policy",
+            "mean",
         ]
         procs.append(
             subprocess.Popen(

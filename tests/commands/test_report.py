@@ -5,17 +5,11 @@ import json
 import pathlib
 
 import pytest
-from script_loader import load_script
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+from dexmani_warp import evaluation as EV
+from dexmani_warp.commands import report as REPORT
 
-
-def _load(name: str):
-    return load_script(f"train/{name}.py")
-
-
-EV = _load("evaluate")
-REPORT = _load("report")
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
 def _episodes(rate: float, n: int = 20, tci: float = 0.4) -> list[dict]:
@@ -54,7 +48,7 @@ def _run(root, task, hand, method, guidance, seed, rates, *, landscape=None, cur
             "results": {"mean": results},
             "landscape": landscape,
         }
-        (folder / "eval_10x2.json").write_text(json.dumps(EV._jsonable(ev)))
+        (folder / "eval_10x2.json").write_text(json.dumps(EV.jsonable(ev)))
     return folder
 
 

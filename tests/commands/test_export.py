@@ -1,15 +1,15 @@
 """train/export.py: a checkpoint alone rebuilds and exports its policy (PPO: an MLP; DexMani: guidance)."""
 
+import importlib
 import json
 import pathlib
 import sys
 
 import pytest
 import torch
-from script_loader import load_script
 
 torch.set_num_threads(1)
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "rl"))  # the RL tests' small prior helpers
 from rl_priors import tiny_frozen_prior  # noqa: E402
 
@@ -20,7 +20,8 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 
 def _load(name):
-    return load_script(f"train/{name}.py")
+    """The command module behind ``train/<name>.py`` (``run`` is ``dexmani_warp.commands.train``)."""
+    return importlib.import_module(f"dexmani_warp.commands.{'train' if name == 'run' else name}")
 
 
 @pytest.fixture(autouse=True)

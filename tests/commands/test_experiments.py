@@ -7,14 +7,15 @@ import threading
 
 import pytest
 import torch
-from script_loader import load_script
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 SMALL = ["--seeds", "1", "--budget", "1000", "--preset", "cpu", "--num-envs", "2", "--device", "cpu"]
 
 
 def _load():
-    return load_script("train/experiments.py")
+    from dexmani_warp.commands import experiments
+
+    return experiments
 
 
 @pytest.fixture
@@ -180,9 +181,9 @@ def test_failed_run_is_reported(exp, tmp_path, monkeypatch, capsys):
 
 def test_train_run_claims_the_folder_the_queue_prepared(exp, tmp_path):
     """The queue writes experiment.json (and queue.log) before train/run.py starts in the same folder."""
+    from dexmani_warp.commands import train as run
     from dexmani_warp.runs import check_output
 
-    run = load_script("train/run.py")
     spec = exp.grid_runs("decisive", 1)[0]
     p = exp.plan(spec, exp.parse_args(["decisive", *SMALL, "--results", str(tmp_path)]), "python")
     exp.write_record(p)

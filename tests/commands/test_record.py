@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 import torch
 import warp as wp
-from script_loader import load_script
 
 torch.set_num_threads(1)
 wp.config.quiet = True
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "rl"))  # the RL tests' small prior helpers
 from rl_priors import tiny_frozen_prior  # noqa: E402
 
@@ -21,12 +20,16 @@ TINY = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--episode-leng
 
 @pytest.fixture(scope="module")
 def run():
-    return load_script("train/run.py")
+    from dexmani_warp.commands import train
+
+    return train
 
 
 @pytest.fixture(scope="module")
 def record(run):
-    return load_script("train/record.py")
+    from dexmani_warp.commands import record
+
+    return record
 
 
 def save_untrained(run, cfg, path) -> None:
@@ -162,7 +165,6 @@ def test_run_video_after_training_with_a_hand_path(run, tmp_path, monkeypatch):
     for k in ("RANK", "LOCAL_RANK", "WORLD_SIZE"):
         monkeypatch.delenv(k, raising=False)
     monkeypatch.chdir(tmp_path)
-    monkeypatch.delitem(sys.modules, "dexmani_train_record", raising=False)  # run.py loads it as a script
     argv = ["--hand", builtin_usd_path("leap"), "--method", "ppo", *TINY, "--iterations", "1", "--no-eval"]
     assert run.main([*argv, "--video"]) == 0
     out = tmp_path / "runs" / "cap_leap_ppo"

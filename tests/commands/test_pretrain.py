@@ -8,14 +8,13 @@ import h5py
 import numpy as np
 import pytest
 import torch
-from script_loader import load_script
 
 from dexmani_warp.cli import run_main
 from dexmani_warp.human.dataset import HumanWindowDataset
 from dexmani_warp.human.format import RecordingFormatError, list_recordings
 
 torch.set_num_threads(1)
-ROOT = pathlib.Path(__file__).resolve().parents[1]
+ROOT = pathlib.Path(__file__).resolve().parents[2]
 SMALL = ["--epochs", "1", "--batch-size", "16", "--image-size", "16", "--no-progress", "--eval-batches", "1"]
 
 
@@ -26,7 +25,9 @@ def _single_process(monkeypatch):
 
 
 def _pretrain():
-    return load_script("train/pretrain.py")
+    from dexmani_warp.commands import pretrain
+
+    return pretrain
 
 
 @pytest.fixture(scope="module")

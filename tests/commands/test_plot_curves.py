@@ -5,13 +5,14 @@ import math
 import os
 
 import pytest
-from script_loader import load_script
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def _load():
-    return load_script("train/plot_curves.py")
+    from dexmani_warp.commands import plot_curves
+
+    return plot_curves
 
 
 def test_json_and_csv_curves_plot(tmp_path):
