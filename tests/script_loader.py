@@ -1,6 +1,7 @@
-"""Import the project's scripts (``train/*.py``, ``bench/*.py``, ``docs/*.py``) in tests.
+"""Import the project's scripts (``bench/*.py``, ``docs/*.py``) in tests.
 
-The scripts are not a package: each is run as ``python train/run.py``. Tests import one by path, under a
+The scripts are not a package: each is run as ``python bench/suite.py``. (The commands of ``train/`` are
+modules of ``dexmani_warp.commands``: tests import those.) Tests import one by path, under a
 name of its own, with its folder on ``sys.path`` while it loads (the bench scripts import their siblings, such
 as ``bench/timing.py``, as top-level modules) and registered in ``sys.modules`` (dataclasses look their module
 up by name). Each call returns a fresh module, so one test's changes to module state do not leak into
@@ -20,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def load_script(path: str | Path, name: str | None = None) -> ModuleType:
     """Load the script at ``path`` (absolute, or relative to the repository root) as a new module.
 
-    ``name`` defaults to ``script_<folder>_<stem>``, e.g. ``script_train_run`` for ``train/run.py``.
+    ``name`` defaults to ``script_<folder>_<stem>``, e.g. ``script_bench_suite`` for ``bench/suite.py``.
     """
     path = Path(path)
     if not path.is_absolute():

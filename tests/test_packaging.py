@@ -56,3 +56,15 @@ def test_package_data_globs_match_files_and_every_data_folder_is_covered():
         data = [p for p in folder.iterdir() if p.is_file() and p.suffix in (".urdf", ".pt", ".json", ".usda")]
         if data:
             assert package in CFG["package-data"], f"{folder} holds {data[0].name} but no package-data entry"
+
+
+def test_console_commands_point_at_the_commands_main():
+    """Every ``[project.scripts]`` entry names a callable; each train/ script's command is installed."""
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    for name, target in scripts.items():
+        module, _, attr = target.partition(":")
+        assert callable(getattr(importlib.import_module(module), attr)), f"{name} = {target}"
+    commands = {t.partition(":")[0] for t in scripts.values()}
+    for script in sorted((ROOT / "train").glob("*.py")):
+        command = "train" if script.stem == "run" else script.stem
+        assert f"dexmani_warp.commands.{command}" in commands, f"{script.name}: no console command"

@@ -79,20 +79,24 @@ def format_stat(stats: dict, key: str, scale: float = 1.0, nd: int = 3) -> str:
 
 
 def summary_lines(report: dict) -> list[str]:
-    """One line per (policy, split): success mean ± std over seeds and the quality metrics."""
+    """One line per (policy, split): success mean ± std over seeds and, where the evaluation measured them
+    (``EvalConfig.quality``), the quality metrics."""
     lines = []
     r = report["run"]
+    quality = (report.get("settings") or {}).get("quality", True)
     for mode, splits in report["results"].items():
         for split, s in splits.items():
 
             def f(*a, s=s):
                 return format_stat(s, *a)
 
+            metrics = (
+                f" | TCI {f('tci')} | LDLJ {f('ldlj', 1, 2)} | SPARC {f('sparc', 1, 2)}" if quality else ""
+            )
             lines.append(
                 f"[eval] {r['task']}/{r['hand']} {r['method']} {split} ({mode} action): success "
                 f"{f('success_rate', 100, 1)} % | angle {f('mean_angle', 1, 2)} rad | length "
-                f"{f('episode_length', 1, 1)} | TCI {f('tci')} | LDLJ {f('ldlj', 1, 2)} | SPARC "
-                f"{f('sparc', 1, 2)} ({sum(s['episodes_per_seed'])} episodes)"
+                f"{f('episode_length', 1, 1)}{metrics} ({sum(s['episodes_per_seed'])} episodes)"
             )
     return lines
 
