@@ -120,7 +120,15 @@ def _fresh(name: str):
     now (with the toy entries), and the imported module keeps its own."""
     spec = importlib.util.find_spec(name)
     mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    imported = sys.modules.get(name)
+    sys.modules[name] = mod  # while it runs: its dataclasses look their module up by name
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        if imported is None:
+            del sys.modules[name]
+        else:
+            sys.modules[name] = imported
     return mod
 
 
@@ -130,7 +138,8 @@ def test_a_registered_task_reaches_every_command(toy):
     cfg = task_cfg("toy")
     assert cfg.task == "toy" and cfg.episode_length == 500  # Unscrew Cap's settings under the new name
 
-    run = _fresh("dexmani_warp.commands.train_plan")
+    from dexmani_warp.commands import train as run  # its parser reads the registries when built
+
     p = run._parser()
     assert "toy" in _choices(p, "--task") and "toy-m" in _choices(p, "--method")
     args = run.parse_args(["--task", "toy", "--method", "toy-m", "--guidance", "zero", "--prior", __file__])

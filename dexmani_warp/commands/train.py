@@ -28,6 +28,7 @@ behind. Under torchrun only rank 0 writes files; the checkpoint does not depend 
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import os
 import sys
@@ -49,13 +50,13 @@ from .train_plan import (  # noqa: F401 - the plan's names are part of this comm
     RECORDED,
     RUN_FILES,
     RunPlan,
+    _parser,
     _quiet,
     check_assets,
     evaluation_config,
     given_flags,
     hand_label,
     load_prior,
-    parse_args,
     plan_run,
     preflight,
     pretrain_command,
@@ -63,6 +64,10 @@ from .train_plan import (  # noqa: F401 - the plan's names are part of this comm
     resumed_cfg,
     run_tag,
 )
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    return _parser(__doc__).parse_args(argv)
 
 
 def atomic_write(path: str, data: bytes | str) -> None:

@@ -1,6 +1,6 @@
 """The plan of a training run, decided before anything is built: method, prior, preset, run folder.
 
-``parse_args`` (the flags of ``dexmani-train`` / ``train/run.py``), ``resolve_method`` (method, guidance and
+``_parser`` (the flags of ``dexmani-train`` / ``train/run.py``), ``resolve_method`` (method, guidance and
 prior, with the fallback to ppo where the shipped prior is missing), ``plan_run`` (a ``RunPlan``; with
 ``--resume`` every recorded setting comes from the checkpoint, ``resumed_cfg``) and ``preflight`` (the
 cheap checks of every input, each failure one line, before any env is built).
@@ -33,8 +33,9 @@ RUN_FILES = dict(
 )
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def _parser(description: str | None = None) -> argparse.ArgumentParser:
+    """The training command's flags; ``description``: its ``--help`` text (the command's docstring)."""
+    p = argparse.ArgumentParser(description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", choices=task_names(), default="cap")
     p.add_argument("--hand", default="leap", help="leap | allegro | shadow | xhand | path to a hand .usda")
     p.add_argument(
@@ -170,10 +171,6 @@ def _parser() -> argparse.ArgumentParser:
     add_verbose_flag(p)
     add_debug_flag(p)
     return p
-
-
-def parse_args(argv=None) -> argparse.Namespace:
-    return _parser().parse_args(argv)
 
 
 def pretrain_command(variant: str) -> str:
