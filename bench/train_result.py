@@ -5,8 +5,8 @@
     python bench/train_result.py RUN --out DIR --device-name NAME --command "python train/run.py ..."
 
 Reads the run's ``checkpoint.pt`` (the arguments and build settings ``train/run.py`` recorded, and the
-curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the quick
-evaluation). A folder that came back from another machine without its checkpoint (a paper-preset PPO
+curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the
+evaluation's figures). A folder that came back from another machine without its checkpoint (a paper-preset PPO
 checkpoint is ~40 MB) is read with ``--command``: the ``train/run.py`` command it was made with, planned by
 ``train/run.py`` itself (nothing is built) for the settings, and the folder's ``curve.json`` for the curve.
 Writes one row in the schema of ``dexmani_warp/results.py``, with the ``train/run.py`` command that
