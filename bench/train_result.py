@@ -5,8 +5,8 @@
     python bench/train_result.py RUN --out DIR --device-name NAME --command "python train/run.py ..."
 
 Reads the run's ``checkpoint.pt`` (the arguments and build settings ``train/run.py`` recorded, and the
-curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the quick
-evaluation). A folder that came back from another machine without its checkpoint (a paper-preset PPO
+curve: env-steps, success rate and mean angle per chunk) and, where they exist, its ``eval.json`` (the
+evaluation's figures). A folder that came back from another machine without its checkpoint (a paper-preset PPO
 checkpoint is ~40 MB) is read with ``--command``: the ``train/run.py`` command it was made with, planned by
 ``train/run.py`` itself (nothing is built) for the settings, and the folder's ``curve.json`` for the curve.
 Writes one row in the schema of ``dexmani_warp/results.py``, with the ``train/run.py`` command that
@@ -33,14 +33,11 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run_script():
-    """``train/run.py`` as a module: its argument defaults (``parse_args([])``) and ``write_curve``."""
-    import importlib.util
+    """The training command's module (``dexmani_warp.commands.train``): its argument defaults
+    (``parse_args([])``), ``plan_run`` and ``write_curve``."""
+    from dexmani_warp.commands import train
 
-    spec = importlib.util.spec_from_file_location("train_run_script", ROOT / "train" / "run.py")
-    run = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = run  # (its dataclasses look the module up)
-    spec.loader.exec_module(run)
-    return run
+    return train
 
 
 NOT_IN_COMMAND = ("resume", "overwrite")  # how the folder was (re)opened, not what was trained

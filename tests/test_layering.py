@@ -132,7 +132,8 @@ def test_the_graph_is_read():
     assert "dexmani_warp.tasks.make_env" not in g  # names resolve to modules
     assert "dexmani_warp.tasks.base" in g["dexmani_warp.tasks"]
     assert "dexmani_warp.rl.guidance" in g["dexmani_warp.rl.methods"]  # relative import
-    assert "dexmani_warp.objects.loader" in g["train.run"]  # a lazy import inside a function counts
+    assert "dexmani_warp.objects.loader" in g["dexmani_warp.commands.train_plan"]  # a lazy import counts
+    assert "dexmani_warp.commands.train" in g["train.run"]  # a thin wrapper imports its command
 
 
 def test_the_checker_finds_cycles_and_upward_edges():
@@ -160,3 +161,18 @@ def test_bench_commands_import_no_sibling_and_leave_sys_path_alone():
     assert not siblings, "bench scripts importing each other:\n" + "\n".join(siblings)
     edits = [f.name for f in sorted((ROOT / "bench").glob("*.py")) if "sys.path" in f.read_text()]
     assert not edits, f"bench scripts editing sys.path: {edits}"
+
+
+#: every command script: train/ (wrappers of dexmani_warp.commands) and bench/ (of dexmani_warp.benchmarks)
+NO_PATH_LOADING = (*sorted((ROOT / "train").glob("*.py")), *sorted((ROOT / "bench").glob("*.py")))
+
+
+def test_scripts_load_no_module_by_path():
+    """No script loads another by file path (importlib's spec_from_file_location) or edits sys.path."""
+    found = []
+    for f in NO_PATH_LOADING:
+        for node in ast.walk(ast.parse(f.read_text(encoding="utf-8"), str(f))):
+            text = ast.unparse(node) if isinstance(node, (ast.Attribute, ast.Name)) else ""
+            if text.endswith("spec_from_file_location") or text.startswith("sys.path"):
+                found.append(f"{f.relative_to(ROOT)}:{node.lineno}: {text}")
+    assert not found, "\n".join(sorted(set(found)))

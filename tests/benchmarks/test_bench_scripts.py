@@ -228,7 +228,8 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
                       decoder_heads=2, context_hidden=32, energy_hidden=32)  # fmt: skip
     prior = tmp_path / "p.pt"
     export_frozen(PriorModel(cfg), prior)
-    run = load_script("train/run.py")
+    from dexmani_warp.commands import train as run
+
     out = tmp_path / "run"
     tiny = ["--device", "cpu", "--preset", "cpu", "--num-envs", "2", "--iterations", "1"]
     tiny += ["--episode-length", "6"]
