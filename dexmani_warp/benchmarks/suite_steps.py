@@ -220,8 +220,10 @@ def profile_steps(a) -> list[Step]:
 
 def train_steps(a) -> list[Step]:
     work = Path(a.work)
-    base = _sizes(a, ["--preset", "cpu", "--num-envs", "2", "--iterations", "2", "--eval-envs", "2",
-                      "--save-every", "1"], ["--eval-envs", "256", "--save-every", "5"])  # fmt: skip
+    # the final evaluation: its defaults on a GPU (100 episodes per object x 3 seeds); on the CPU smoke run
+    # the quick evaluation with every split's worlds in one env
+    base = _sizes(a, ["--preset", "cpu", "--num-envs", "2", "--iterations", "2", "--eval-envs", "16",
+                      "--save-every", "1"], ["--save-every", "5"])  # fmt: skip
     table = [  # name, method, title, full-size arguments
         ("ppo_leap_cap", "ppo", "PPO", ["--iterations", "86", "--max-minutes", "3"]),
         ("dexmani_leap_cap", "dexmani", "DexMani",

@@ -75,7 +75,8 @@ def atomic_write(path: str, data: bytes | str) -> None:
     atomic_write_bytes(path, data.encode() if isinstance(data, str) else data)
 
 
-def make_runner_class(verbose: bool = False):
+def make_runner_class(verbose: bool = False, shard_mib: float | None = None):
+    """The training runner; ``shard_mib``: checkpoints in files of at most that many MiB."""
     from dexmani_warp.rl.runner import DexOnPolicyRunner
 
     class Runner(DexOnPolicyRunner):
@@ -87,6 +88,7 @@ def make_runner_class(verbose: bool = False):
 
         save_now = False
         quiet_init = not verbose
+        shard_bytes = None if shard_mib is None else int(shard_mib * 2**20)
 
         def save(self, path: str, infos: dict | None = None) -> None:
             if self.save_now:
@@ -302,7 +304,7 @@ def main(argv=None) -> int:
             torch.manual_seed(args.seed + rank)
             env = make_task_env(cfg, seed=args.seed + rank)
             log_dir = plan.out if plan.main_rank else None
-            runner_cls = make_runner_class(args.verbose)
+            runner_cls = make_runner_class(args.verbose, args.checkpoint_shard_mib)
             built = build(cfg, env=env, prior=prior, log_dir=log_dir, runner_cls=runner_cls)
             curve, next_it = resume_state(built.runner, plan) if args.resume else ([], 0)
             train(plan, built, curve, next_it, t_start)

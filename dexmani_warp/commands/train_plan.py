@@ -92,6 +92,13 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
         "--save-every", type=int, default=None, help="iterations per checkpoint (default: preset's)"
     )
     p.add_argument(
+        "--checkpoint-shard-mib",
+        type=float,
+        default=None,
+        help="write checkpoint.pt's tensors into shard files of at most this many MiB beside it (for copying "
+        "runs where files have a size limit; --resume and evaluation read either form; default: one file)",
+    )
+    p.add_argument(
         "--eval-envs",
         type=int,
         default=None,
@@ -399,13 +406,16 @@ def _plan_resume(args, dist, given, device: str, iterations: int, compiled: bool
 
 def preflight(plan: RunPlan):
     """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
-    file or value: --iterations, --sim, the output folder (refused if it holds a run and neither --resume
-    nor --overwrite is given; writable; with --resume the checkpoint was read in ``plan_run``), the hand and
-    the object manifests and USD files of every split the run loads, the frozen prior (returned, loaded).
+    file or value: --iterations, --checkpoint-shard-mib, --sim, the output folder (refused if it holds a run
+    and neither --resume nor --overwrite is given; writable; with --resume the checkpoint was read in
+    ``plan_run``), the hand and the object manifests and USD files of every split the run loads, the frozen
+    prior (returned, loaded).
     """
     args, cfg = plan.args, plan.cfg
     if args.iterations is not None and args.iterations < 0:
         raise SystemExit(f"--iterations {args.iterations}: must be >= 0")
+    if args.checkpoint_shard_mib is not None and args.checkpoint_shard_mib < 0.1:
+        raise SystemExit(f"--checkpoint-shard-mib {args.checkpoint_shard_mib}: must be >= 0.1 (MiB per file)")
     if plan.main_rank:  # first: the commonest mistake (a rerun without --resume), before Warp is imported
         try:
             check_output(plan.out, resume=args.resume, overwrite=args.overwrite, **RUN_FILES)

@@ -12,6 +12,8 @@ import types
 import pytest
 import torch
 
+from dexmani_warp.checkpoint_shards import shard_files
+
 torch.set_num_threads(1)
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RUN = ROOT / "train" / "run.py"
@@ -52,7 +54,8 @@ def test_train_resume_evaluate(tmp_path, capsys):
     with pytest.raises(SystemExit, match="SimCfg.collide_every"):
         run.main(base + ["--iterations", "1", "--sim", "collide_every=0"])
     capsys.readouterr()
-    assert run.main(base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2"]) == 0
+    shard = ["--checkpoint-shard-mib", "0.1"]  # the tensors in files of at most 100 KiB beside checkpoint.pt
+    assert run.main(base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2", *shard]) == 0
     # two chunks: one TensorBoard file; rsl_rl's printout counts the run's iterations and steps (as the bar)
     printed = capsys.readouterr().out
     assert len(list(pathlib.Path(out).glob("events.out.tfevents*"))) == 1
@@ -68,8 +71,10 @@ def test_train_resume_evaluate(tmp_path, capsys):
         os.path.join(out, "curve.csv")
     )
     assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
-    ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)
+    ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)  # the settings: in the main file
     assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
+    shards = shard_files(os.path.join(out, "checkpoint.pt"))
+    assert len(shards) == len(ck["__shards__"]) >= 2 and all(f.stat().st_size <= 0.1 * 2**20 for f in shards)
 
     # the mean action only: both policies (the default) are evaluated in test_baselines_train_and_evaluate,
     # test_dexmani_trains_and_evaluates_through_its_wrapper and tests/evaluation/test_protocol.py
@@ -82,6 +87,7 @@ def test_train_resume_evaluate(tmp_path, capsys):
     assert run.main(["--out", out, "--device", "cpu", *argv]) == 0  # every setting from the checkpoint
     printed = capsys.readouterr().out
     assert "Learning iteration 2/3" in printed and "Total steps: 48" in printed  # continued, not restarted
+    assert not shard_files(os.path.join(out, "checkpoint.pt"))  # saved as one file: the old shards are gone
     build = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)["infos"]["build"]
     assert (build["task"], build["sim"], build["seed"], build["episode_length"]) == (
         "cap",
