@@ -40,8 +40,9 @@ if mode in ("checkpoint", "full"):
     def save(version, size):
         w = torch.full((size,), float(version))
         alg = types.SimpleNamespace(save=lambda: {"actor_state_dict": {"w": w}})
+        log = types.SimpleNamespace(save_model=lambda *a: None)
         fake = types.SimpleNamespace(alg=alg, gpu_global_rank=0, current_learning_iteration=version,
-                                     logger=types.SimpleNamespace(save_model=lambda *a: None))
+                                     shard_bytes=None, logger=log)
         DexOnPolicyRunner.save(fake, str(target), {"version": version})
 
     save(1, 1000)

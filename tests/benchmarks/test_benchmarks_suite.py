@@ -160,6 +160,31 @@ def test_signal_preset_probes_three_tasks_and_a_checkpoint(tmp_path):
     assert not out.exists()
 
 
+def _command_text(script: Path) -> str:
+    """The text of ``script`` and of the command modules it imports (dexmani_warp.commands / .benchmarks,
+    transitively): where its flags are declared."""
+    import ast
+    import importlib.util
+
+    seen, todo, texts = set(), [script], []
+    while todo:
+        path = todo.pop()
+        if path in seen:
+            continue
+        seen.add(path)
+        text = path.read_text()
+        texts.append(text)
+        for node in ast.walk(ast.parse(text)):
+            if not isinstance(node, ast.ImportFrom) or not node.module:
+                continue
+            mod = node.module
+            if node.level:  # relative: inside the package of ``path``
+                mod = ".".join(("dexmani_warp", path.parent.name, mod))
+            if mod.split(".")[:2] in (["dexmani_warp", "commands"], ["dexmani_warp", "benchmarks"]):
+                todo.append(Path(importlib.util.find_spec(mod).origin))
+    return "\n".join(texts)
+
+
 @pytest.mark.parametrize("tiny", [True, False])
 def test_every_step_passes_only_flags_its_script_declares(tiny, tmp_path):
     """Each step's command, at smoke and at full size, names its script and only flags that script (or the
@@ -171,7 +196,7 @@ def test_every_step_passes_only_flags_its_script_declares(tiny, tmp_path):
     for preset in suite_steps.PRESETS:
         for step in suite_steps.steps_of(preset, a):
             script = ROOT / step.argv[0]
-            text = script.read_text()
+            text = _command_text(script)
             flags = {x for x in step.argv[1:] if x.startswith("--")}
             missing = sorted(f for f in flags if f'"{f}"' not in text and f'"{f}"' not in shared)
             assert not missing, f"{preset}/{step.name}: {script.name} declares no {missing}"
