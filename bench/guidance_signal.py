@@ -42,7 +42,8 @@ state's candidates) and ``best_gain_vs_mean`` (an oracle's gain). Mean ± standa
 ``active_share``: the share of the policy's states (all worlds, before any selection) on which the guidance
 speaks; ``contacts_mean``: sensed contacts per such state; ``dm_norm_target`` / ``dm_norm_local``: the median
 predicted |Δm| of a candidate. ``--states-out`` writes every used state's arrays (npz) for
-``bench/signal_ceiling.py``. Writes ``--json`` with device, versions and settings.
+``bench/signal_ceiling.py``. ``policy``: the method of the checkpoint (or "random"). Writes ``--json`` with
+device, versions and settings.
 """
 
 from __future__ import annotations

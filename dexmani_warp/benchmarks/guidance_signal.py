@@ -251,6 +251,7 @@ def probe(args) -> tuple[dict, dict]:
         groups=S, rounds=rounds, states_used=len(rows["spread"]), replica_spread=spread,
         active_share=float(np.mean(active_all)), contacts_mean=float(np.mean(contacts_all)),
         worlds=N, phantom_rate=env.pop_episode_stats()["phantom_rate"],
+        policy=cfg.method if cfg is not None else "random",
     )  # fmt: skip
     return result, states
 
@@ -276,6 +277,14 @@ def with_meta(args, res: dict, seconds: float) -> dict:
     return {**meta, **res}
 
 
+def _states_from(j: dict) -> str:
+    """What made the probe's states: "checkpoint" (PPO), "dexmani checkpoint" or "random (std s)"."""
+    s = j["settings"]
+    if not s.get("checkpoint"):
+        return f"random (std {s['action_std']})"
+    return "checkpoint" if j.get("policy", "ppo") == "ppo" else f"{j['policy']} checkpoint"
+
+
 def signal_row(j: dict) -> dict:
     """One figure row of a probe's figures (``with_meta``): its settings and, per score, Spearman(-S, Δθ) and
     the gains of its pick [rad] (mean and sem)."""
@@ -284,7 +293,7 @@ def signal_row(j: dict) -> dict:
         "task": s["task"],
         "hand": s["hand"],
         "protocol": s["protocol"],
-        "states_from": "checkpoint" if s.get("checkpoint") else f"random (std {s['action_std']})",
+        "states_from": _states_from(j),
         "prior": s["prior"],
         "prior_sha256": j.get("prior_sha256"),
         "tactile_model": s["tactile_model"],
