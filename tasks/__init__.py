@@ -12,17 +12,23 @@ import dataclasses
 from dexmani_warp.registry import load, task_names, task_spec
 
 from .base import DexRotationEnv
-from .cfg import CapRewardCfg, ObsCfg, ResetCfg, RotateRewardCfg, SimCfg, TaskCfg
+from .cfg import CapRewardCfg, ObsCfg, ResetCfg, RotateRewardCfg, SimCfg, TaskCfg, apply_reward_fields
 
 
 def task_cfg(task: str, **overrides) -> TaskCfg:
-    """The default TaskCfg of ``task`` with ``overrides`` (TaskCfg field names) applied."""
+    """The default TaskCfg of ``task`` with ``overrides`` (TaskCfg field names) applied; ``reward`` may be a
+    config or a dict of fields set on the task's own reward config."""
     if task not in task_names():
         raise ValueError(f"task: expected one of {task_names()}, got {task!r}")
     fields = {f.name for f in dataclasses.fields(TaskCfg)}
     bad = sorted(set(overrides) - fields)
     if bad:
         raise ValueError(f"make_env: unknown TaskCfg field(s) {bad}; valid: {sorted(fields)}")
+    reward = overrides.pop("reward", None)
+    if isinstance(reward, dict):  # reward.* fields (tasks.cfg.task_overrides) over the task's own reward
+        return apply_reward_fields(load(task_spec(task).default_cfg)(task, **overrides), reward)
+    if reward is not None:
+        overrides["reward"] = reward
     return load(task_spec(task).default_cfg)(task, **overrides)
 
 

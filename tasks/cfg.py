@@ -390,20 +390,24 @@ def task_overrides(
     from dataclasses import fields, replace
 
     groups = {"": TaskCfg, "reset": ResetCfg, "obs": ObsCfg, "sim": SimCfg}
-    out, sub = {}, {"reset": {}, "obs": {}, "sim": {}}
+    out, sub = {}, {"reset": {}, "obs": {}, "sim": {}, "reward": {}}
     for key, text in merged_settings(items, protocol, settings).items():
         grp, _, name = key.rpartition(".")
         if grp in ("ppo", "guidance"):  # rl.ppo.ppo_overrides / rl.guidance.guidance_overrides
             continue
         cls = groups.get(grp)
-        types = {f.name: f.type for f in fields(cls)} if cls else {}
+        if cls:
+            types = {f.name: f.type for f in fields(cls)}
+        else:
+            types = reward_field_types() if grp == "reward" else {}
         if name not in types or types[name] not in ("bool", "int", "float", "str", "float | None"):
             allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float", "str")]
             raise ValueError(
-                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, ppo.*, "
-                "guidance.* for ResetCfg, ObsCfg, SimCfg, the PPO baseline and the guidance)"
+                f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, reward.*, "
+                "ppo.*, guidance.* for ResetCfg, ObsCfg, SimCfg, the task's reward, the PPO baseline and the "
+                "guidance)"
             )
-        value = parse_field(f"--env {key}", text, types[name], f"{cls.__name__}.{name}")
+        value = parse_field(f"--env {key}", text, types[name], f"{cls.__name__ if cls else 'reward'}.{name}")
         if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
             raise ValueError(f"--env {key}: set by its own command-line option")
         (sub[grp] if grp else out)[name] = value
@@ -413,7 +417,34 @@ def task_overrides(
         out["obs"] = replace(ObsCfg(), **sub["obs"])
     if sub["sim"] or sim:
         out["sim"] = sim_cfg_from_strings(list(sim), base=sub["sim"])
+    if sub["reward"]:
+        out["reward"] = sub["reward"]  # fields over the task's own reward config (``apply_reward_fields``)
     return out
+
+
+def reward_field_types() -> dict[str, str]:
+    """The fields ``reward.*`` may name, with their types: those of every registered task's reward config.
+    A run has its task's config, so ``apply_reward_fields`` checks a field against that one."""
+    from dataclasses import fields
+
+    from dexmani_warp.registry import tasks
+
+    return {f.name: f.type for spec in tasks() for f in fields(load(spec.reward))}
+
+
+def apply_reward_fields(cfg: TaskCfg, values: dict) -> TaskCfg:
+    """``cfg`` with ``values`` (``reward.*`` of ``--env``: field -> value) set on its task's reward config;
+    a field that config lacks is a ValueError naming it and the config."""
+    from dataclasses import fields, replace
+
+    names = {f.name for f in fields(cfg.reward)}
+    bad = sorted(set(values) - names)
+    if bad:
+        raise ValueError(
+            f"--env reward.{bad[0]}: task {cfg.task!r} has {type(cfg.reward).__name__} "
+            f"(fields {sorted(names)})"
+        )
+    return replace(cfg, reward=replace(cfg.reward, **values))
 
 
 def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | None = None) -> SimCfg:

@@ -80,6 +80,21 @@ def test_contact_gap_follows_collide_every_unless_given():
         SimCfg(contact_gap=-0.001)
 
 
+def test_reward_fields_from_env_land_on_the_tasks_own_reward_config():
+    from dexmani_warp.tasks.cfg import task_overrides
+
+    kw = task_overrides(["reward.w_vel=2", "reward.success_bonus=7"], "paper")
+    assert kw["reward"] == {"w_vel": 2.0, "success_bonus": 7.0}
+    cap, faucet = task_cfg("cap", **kw).reward, task_cfg("faucet", **kw).reward
+    assert (cap.w_vel, cap.success_bonus, cap.touch_gate) == (2.0, 7.0, True)  # the rest stays the task's
+    assert (faucet.w_vel, faucet.touch_gate) == (2.0, False)
+    assert task_cfg("rotate", **kw).reward.success_bonus == 7.0
+    with pytest.raises(ValueError, match="reward.touch_gate: task 'rotate' has RotateRewardCfg"):
+        task_cfg("rotate", **task_overrides(["reward.touch_gate=false"]))
+    with pytest.raises(ValueError, match="not a valid float for reward.w_vel"):
+        task_overrides(["reward.w_vel=fast"])
+
+
 def test_protocols_and_task_overrides():
     from dexmani_warp.tasks.cfg import PROTOCOLS, task_overrides
 
