@@ -12,6 +12,8 @@ settings), and at every step with a bias (b != 0) measures, per state:
 - ``cos_correction_b_zeroed``: the same with b replaced by 0 in the residual's input (what the residual
   does without the hint: if it is close to the first, the correction does not come from b)
 - ``bias_norm``, ``correction_norm``: |b| and |λ_R μ_r| per state (action units)
+- ``score_gap``: quantiles of the guidance's gap S(a0) - S(a*) (its score units: the prior's energy) over
+  the states with a bias, and the share where a0 itself was invalid: what a ``guidance.min_gap`` gate keeps
 
 plus the two Gaussian blocks' standard deviations (base a0 and residual Δa). Writes ``--json`` with the
 device and settings. CPU is enough (a checkpoint trained on a GPU loads on the CPU).
@@ -33,6 +35,17 @@ FIGURES = (
 )  # fmt: skip
 
 
+def gap_quantiles(gaps: list[float]) -> dict:
+    """Quantiles of the finite gaps S(a0) - S(a*) (score units) and the share where a0 was invalid (+inf):
+    where a ``--env guidance.min_gap=G`` gate would stand on these states."""
+    g = torch.tensor(gaps, dtype=torch.float64)
+    fin = g[torch.isfinite(g)]
+    q = (0.1, 0.25, 0.5, 0.75, 0.9)
+    out = {"n": len(gaps), "a0_invalid_share": (1 - len(fin) / len(gaps)) if gaps else None}
+    out.update({f"q{int(100 * x)}": float(torch.quantile(fin, x)) if len(fin) else None for x in q})
+    return out
+
+
 def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
     from dexmani_warp.rl.build import build_from_checkpoint
     from dexmani_warp.rl.residual_actor import ResidualActor
@@ -45,13 +58,17 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
     obs = env.get_observations()
     A, lam = actor.A, actor.lam
     rows = {k: [] for k in FIGURES}
-    active = 0
+    active, gaps = 0, []
     for _ in range(steps):
         with torch.no_grad():
             x = actor.obs_normalizer(actor._raw(obs))
             mu0 = actor.base(x[:, : actor.base_dim])
-            b = actor.bias(obs, mu0)
+            g = actor.guide(obs, mu0)
+            b = torch.zeros_like(mu0) if g is None else g.b
         has = b.abs().amax(-1) > 0
+        if g is not None:  # the energy gap S(a0) - S(a*) where the bias speaks; +inf where a0 is invalid
+            gap = g.score[:, 0] - g.score.gather(1, g.index[:, None])[:, 0]
+            gaps += gap[has].tolist()
         active += int(has.sum())
         if has.any():
             xs, a0s, bs = x[has], mu0[has], b[has]
@@ -78,6 +95,7 @@ def probe(checkpoint: str, envs: int, steps: int, device: str) -> dict:
             act = built.runner.get_inference_policy(device=device)(obs)
             obs, _, _, _ = env.step(act)
     out = {k: mean_sem(v) for k, v in rows.items()}
+    out["score_gap"] = gap_quantiles(gaps)
     out.update(
         method=built.cfg.method, guidance=built.cfg.guidance, iterations=int(infos.get("next_iter", 0)),
         states=envs * steps, states_with_bias=active, bias_share=active / (envs * steps),
@@ -105,6 +123,10 @@ def main(argv=None) -> int:
     print(f"states with a bias {res['states_with_bias']}/{res['states']}; std base {res['std_base']:.3f}, "
           f"residual {res['std_residual']:.3f} ({res['method']}-{res['guidance']}, "
           f"{res['iterations']} iterations)")  # fmt: skip
+    gq = res["score_gap"]
+    if gq["n"]:
+        print("score gap S(a0) - S(a*): " + ", ".join(f"{k} {v:.4g}" for k, v in gq.items() if k[0] == "q")
+              + f"; a0 invalid on {100 * gq['a0_invalid_share']:.1f} %")  # fmt: skip
     if a.json:
         from dexmani_warp.atomic import atomic_write_json
 

@@ -23,7 +23,7 @@ from tensordict import TensorDict
 from torch import nn
 from torch.distributions import Normal
 
-from .guidance import Guidance, unpack_context
+from .guidance import Guidance, GuidanceOutput, unpack_context
 
 
 class ResidualActor(nn.Module):
@@ -99,13 +99,18 @@ class ResidualActor(nn.Module):
     def _raw(self, obs: TensorDict) -> torch.Tensor:
         return torch.cat([obs[g] for g in self.base_groups + self.residual_groups], -1)
 
-    def bias(self, obs: TensorDict, a0: torch.Tensor) -> torch.Tensor:
-        """b [N,A] for base actions a0 (zeros without a guidance group or object)."""
+    def guide(self, obs: TensorDict, a0: torch.Tensor) -> GuidanceOutput | None:
+        """The guidance step for base actions a0 [N,A] (b, candidates, scores), None without guidance."""
         if self.guidance is None or self.guidance_group is None:
-            return torch.zeros_like(a0)
+            return None
         z = obs[self.z_group] if self.z_group else None
         ctx = unpack_context(obs[self.guidance_group], self.num_dofs, obs[self.manip_group], z)
-        return self.guidance(ctx, a0).b
+        return self.guidance(ctx, a0)
+
+    def bias(self, obs: TensorDict, a0: torch.Tensor) -> torch.Tensor:
+        """b [N,A] for base actions a0 (zeros without a guidance group or object)."""
+        out = self.guide(obs, a0)
+        return torch.zeros_like(a0) if out is None else out.b
 
     def _set_dist(self, mu0: torch.Tensor, mur: torch.Tensor) -> None:
         std = torch.cat([self.log_std0.exp(), self.log_stdr.exp()]).expand(mu0.shape[0], -1)

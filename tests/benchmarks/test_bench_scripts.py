@@ -241,6 +241,9 @@ def test_residual_usage_probe_on_a_dexmani_checkpoint(tmp_path):
     assert res["method"] == "dexmani" and res["states"] == 6
     assert set(res["db_gain"]) == {"mean", "sem", "n"}
     assert res["std_residual"] > 0
+    assert res["score_gap"]["n"] == res["states_with_bias"]
+    q = mod.gap_quantiles([float("inf"), 1.0, 2.0, 3.0])  # a0 invalid on one of four: the rest ranked
+    assert q["a0_invalid_share"] == 0.25 and q["q50"] == 2.0 and q["q10"] < q["q90"]
     # the signal probe on the DexMani policy's own states: it acts through its own wrapper (z, m_t, b)
     sig = tmp_path / "signal.json"
     _load("guidance_signal").main(["--checkpoint", str(out / "checkpoint.pt"), "--prior", str(prior),
