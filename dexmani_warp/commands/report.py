@@ -139,6 +139,12 @@ def build(
             "Training success rate per episode (train/run.py's curve: the sampled policy, as trained).",
             "",
         ]
+        for c in curves.values():
+            if c["left_out"]:
+                who = ", ".join(f"{lab} ({n} run{'s' if n > 1 else ''})" for lab, n in c["left_out"].items())
+                lines += [f"Not drawn in {c['task']} / {c['hand']}: {who}: their curve is one chunk, the "
+                          "whole run (its checkpoint interval was longer than the run; `--curve-every` sets "
+                          "the chunk).", ""]  # fmt: skip
     else:
         lines += ["not run", ""]
     lines += ["### Energy landscape of one state (paper Fig. 4, right)", ""]

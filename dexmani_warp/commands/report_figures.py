@@ -27,7 +27,9 @@ def curve_series(runs: list[Run]) -> dict:
     """Per (task, hand) and method label: success vs env-steps, mean / min / max over seeds.
 
     Each seed's curve is interpolated onto the env-steps of the seed with the shortest curve (curves of one
-    queue share their grid); points past the shortest seed are left out."""
+    queue share their grid); points past the shortest seed are left out. A run whose curve is one chunk
+    (the whole run: a checkpoint interval longer than the run) is no learning curve: it is counted under
+    ``left_out`` (label -> runs) instead of drawn."""
     groups: dict = {}
     for r in runs:
         if r.curve:
@@ -36,8 +38,13 @@ def curve_series(runs: list[Run]) -> dict:
             )
     out = {}
     for (task, hand), by_label in sorted(groups.items()):
-        series = {}
+        series, left_out = {}, {}
         for label, rs in sorted(by_label.items()):
+            if one := [r for r in rs if len(r.curve) < 2]:
+                left_out[label] = len(one)
+            rs = [r for r in rs if len(r.curve) >= 2]
+            if not rs:
+                continue
             rs = sorted(rs, key=lambda r: r.seed)
             x = np.array([p["env_steps"] for p in min(rs, key=lambda r: r.curve[-1]["env_steps"]).curve])
             ys = np.stack(
@@ -53,7 +60,7 @@ def curve_series(runs: list[Run]) -> dict:
                 "min": ys.min(0).round(6).tolist(),
                 "max": ys.max(0).round(6).tolist(),
             }
-        out[f"{task}_{hand}"] = {"task": task, "hand": hand, "series": series}
+        out[f"{task}_{hand}"] = {"task": task, "hand": hand, "series": series, "left_out": left_out}
     return out
 
 

@@ -134,8 +134,13 @@ def decisive(runs, policy: str, seeds: int) -> dict:
         tid = "table1" if key in PAPER["table1"] else "table3"
         paper[METHOD_NAMES[key]] = _paper_cells(PAPER[tid][key], 2, 0, tid == "table1")
     training = {}  # per method: trained env-steps and the last chunk's contact figures, over its runs
+    iteration_steps = []  # env-steps of one iteration, per run that records its iterations
     for key in DECISIVE:
         mine = [r for r in runs if (r.task, r.hand, r.key) == ("cap", LEAP, key) and r.evaluation is not None]
+        for r in mine:
+            rec = r.evaluation["run"]
+            if rec.get("iterations") and rec.get("env_steps"):
+                iteration_steps.append(int(rec["env_steps"]) / int(rec["iterations"]))
         last = [r.curve[-1] for r in mine if r.curve]
         training[METHOD_NAMES[key]] = {
             "env_steps": sorted({int(r.evaluation["run"].get("env_steps") or 0) for r in mine}),
@@ -147,7 +152,10 @@ def decisive(runs, policy: str, seeds: int) -> dict:
             },
         }
     steps = [v for t in training.values() for v in t["env_steps"]]
-    equal_budget = not steps or max(steps) <= 1.01 * min(steps)
+    # one budget up to one iteration (a run its time limit stopped an iteration early); 1 % where no run
+    # records its iterations
+    slack = max(iteration_steps) if iteration_steps else 0.01 * min(steps, default=0)
+    equal_budget = not steps or max(steps) - min(steps) <= slack
     leads = {}
     dm = rows["DexMani"]
     for other in ("PPO", "Zero Guidance"):
@@ -230,6 +238,9 @@ def decisive_markdown(d: dict) -> list[str]:
         if not d.get("equal_budget", True):
             lines += ["", "**The methods trained different numbers of env-steps**: their rows do not compare "
                       "at one budget."]  # fmt: skip
+        elif len({v for t in training.values() for v in t["env_steps"]}) > 1:
+            lines += ["", "The runs' env-steps differ by at most one iteration (a run its time limit stopped "
+                      "early): one budget."]  # fmt: skip
     reading = d.get("reading")
     if reading:
         lines += ["", "**Reading.** " + reading.strip()]

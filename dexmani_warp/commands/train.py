@@ -10,16 +10,17 @@
 Flow (``main``): parse args -> plan (method, prior, preset, folder) -> preflight (output folder, resume
 checkpoint, --sim, hand, object manifests and USD files of every split the run loads, frozen prior; each
 failure one line) -> claim the run folder -> build env, method wrapper and runner
-(``dexmani_warp.rl.build``) -> learn in chunks (checkpoint + curve after each) -> evaluate the checkpoint
-on the seen and unseen objects by the evaluation protocol (``dexmani_warp.evaluation``, as
-``train/evaluate.py``): ``--eval-episodes`` per object and ``--eval-seeds`` seeds, by default 100 x 3 on a
-GPU and the quick evaluation (``EvalConfig.quick``: 2 episodes per object, one seed) on the CPU.
+(``dexmani_warp.rl.build``) -> learn in chunks (the curve after each, a checkpoint every --save-every)
+-> evaluate the checkpoint on the seen and unseen objects by the evaluation protocol
+(``dexmani_warp.evaluation``, as ``train/evaluate.py``): ``--eval-episodes`` per object and ``--eval-seeds``
+seeds, by default 100 x 3 on a GPU and the quick evaluation (``EvalConfig.quick``: 2 episodes per object,
+one seed) on the CPU.
 
 Outputs in --out: ``checkpoint.pt`` (latest, atomic, after every --save-every iterations; it records the
 whole configuration, so ``train/export.py`` needs only the file), TensorBoard events,
 ``curve.csv``/``curve.json`` (env-steps over all ranks, success rate and mean angle reached over the
-episodes that ended in each chunk, empty where none ended), ``eval_<N>x<S>.json`` (the evaluation report;
-``eval_quick.json`` for the quick evaluation),
+episodes that ended in each chunk of --curve-every iterations, empty where none ended),
+``eval_<N>x<S>.json`` (the evaluation report; ``eval_quick.json`` for the quick evaluation),
 ``eval.json`` (its figures: success rate and mean angle per split and policy), ``rollout.mp4`` (--video). An
 existing run folder is refused unless --resume (continue it; ``--iterations N`` then means N *more*
 iterations) or --overwrite (replace it); a run that stops before its first checkpoint leaves no folder
@@ -151,8 +152,8 @@ def _ratio(stats: dict, key: str) -> float | None:
     return round(stats[key] / states, 4) if states else None
 
 
-def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int) -> None:
-    """TensorBoard curve scalars, curve.json/.csv and checkpoint.pt (rank 0; all atomic)."""
+def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int, checkpoint: bool = True) -> None:
+    """TensorBoard curve scalars, curve.json/.csv and (``checkpoint``) checkpoint.pt (rank 0; all atomic)."""
     row = curve[-1]
     w = runner.logger.writer
     if w is not None:
@@ -161,6 +162,8 @@ def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int) -> None:
             if row[k] is not None:  # no point where no episode ended
                 w.add_scalar(f"Curve/{k}", row[k], row["env_steps"])
     write_curve(plan.out, curve)
+    if not checkpoint:
+        return
     cfg = plan.cfg
     infos = {"curve": curve, "next_iter": next_it, "args": vars(plan.args), "method": cfg.method}
     infos.update(guidance=cfg.guidance, world_size=plan.dist.world_size, build=cfg.to_dict())
@@ -170,13 +173,16 @@ def save_chunk(plan: RunPlan, runner, curve: list[dict], next_it: int) -> None:
 
 
 def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start: float) -> list[dict]:
-    """Learn ``plan.iterations`` more iterations in chunks, checkpoint + curve after each."""
+    """Learn ``plan.iterations`` more iterations in chunks of ``--curve-every``: the curve after each, the
+    checkpoint every ``--save-every`` iterations and at the end."""
     from tqdm import tqdm
 
     args, dist, runner = plan.args, plan.dist, built.runner
     preset = plan.cfg.ppo()
     steps_per_it = dist.world_size * plan.cfg.envs * preset.num_steps_per_env  # env steps of all ranks
-    chunk = args.save_every or preset.save_interval
+    save_every = args.save_every or preset.save_interval
+    chunk = min(args.curve_every or save_every, save_every)  # a checkpoint always ends a curve chunk
+    saved_at = next_it
     first_chunk = min(chunk, 5) if args.max_minutes is not None else chunk  # a quick first timing estimate
     t0, start_it, end_it = time.time(), next_it, next_it + plan.iterations
     bar = tqdm(total=plan.iterations, desc="train", unit="it", disable=not plan.main_rank)
@@ -194,6 +200,8 @@ def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start:
         if n <= 0:
             if plan.main_rank:
                 print(f"[run] --max-minutes {args.max_minutes} reached at iteration {next_it}")
+                if saved_at < next_it:  # the last chunk wrote only the curve
+                    save_chunk(plan, runner, curve, next_it)
             break
         t_chunk = time.time()
         runner.learn(n, init_at_random_ep_len=first)
@@ -207,8 +215,11 @@ def train(plan: RunPlan, built: Built, curve: list[dict], next_it: int, t_start:
         curve.append(row)
         bar.update(n)
         bar.set_postfix(sr=_fmt(row["success_rate"]), angle=_fmt(row["mean_angle"]))
+        due = next_it - saved_at >= save_every or next_it >= end_it
+        if due:
+            saved_at = next_it
         if plan.main_rank:
-            save_chunk(plan, runner, curve, next_it)
+            save_chunk(plan, runner, curve, next_it, checkpoint=due)
     bar.close()
     runner.close_logging()  # the run's one TensorBoard file, opened by the first chunk
     return curve

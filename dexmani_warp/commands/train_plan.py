@@ -92,6 +92,13 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
         "--save-every", type=int, default=None, help="iterations per checkpoint (default: preset's)"
     )
     p.add_argument(
+        "--curve-every",
+        type=int,
+        default=None,
+        help="iterations per learning-curve chunk (curve.csv row; default: --save-every): a queue that "
+        "checkpoints only at the end still logs a curve",
+    )
+    p.add_argument(
         "--checkpoint-shard-mib",
         type=float,
         default=None,

@@ -210,8 +210,21 @@ def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_p
     assert "| PPO | 5,000, 9,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | — | — |" in md
     assert "| DexMani | 5,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | 0.90 | 20.0 % |" in md
     assert "do not compare at one budget" in md and "**Reading.** Zero guidance is ahead." in md
+    # DexMani seed 0's curve is one chunk (the whole run): not drawn, said under the figure
+    assert "Not drawn in cap / leap: DexMani (1 run): their curve is one chunk" in md
+    series = json.loads(out.with_suffix(".json").read_text())["curves"]["cap_leap"]["series"]
+    assert series["DexMani"]["seeds"] == [1] and series["PPO"]["seeds"] == [0, 1]
     with pytest.raises(SystemExit, match="--reading .*: no such file"):
         REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2", "--reading", str(tmp_path / "x")])
+    # one iteration apart (runs that record their iterations: 1,000 env-steps each) is one budget
+    for run in (res / "runs").iterdir():
+        ev = json.loads((run / "eval_10x2.json").read_text())
+        ev["run"]["iterations"] = 5
+        ev["run"]["env_steps"] = 6000 if run.name == "cap_leap_ppo_s0" else 5000
+        (run / "eval_10x2.json").write_text(json.dumps(ev))
+    assert REPORT.main([str(res), "--out", str(out), "--eval-tag", "10x2"]) == 0
+    md = out.read_text()
+    assert "do not compare at one budget" not in md and "at most one iteration" in md
 
 
 def test_the_decisive_table_has_the_papers_numbers_beside_ours(tmp_path):

@@ -55,7 +55,9 @@ def test_train_resume_evaluate(tmp_path, capsys):
         run.main(base + ["--iterations", "1", "--sim", "collide_every=0"])
     capsys.readouterr()
     shard = ["--checkpoint-shard-mib", "0.1"]  # the tensors in files of at most 100 KiB beside checkpoint.pt
-    assert run.main(base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2", *shard]) == 0
+    chunks = ["--save-every", "2", "--curve-every", "1"]  # one checkpoint, a curve row per iteration
+    argv = base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2", *shard, *chunks]
+    assert run.main(argv) == 0
     # two chunks: one TensorBoard file; rsl_rl's printout counts the run's iterations and steps (as the bar)
     printed = capsys.readouterr().out
     assert len(list(pathlib.Path(out).glob("events.out.tfevents*"))) == 1
@@ -72,7 +74,7 @@ def test_train_resume_evaluate(tmp_path, capsys):
     )
     assert not [f for f in os.listdir(out) if f.endswith(".tmp")]
     ck = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)  # the settings: in the main file
-    assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo"
+    assert ck["infos"]["next_iter"] == 2 and ck["infos"]["method"] == "ppo" and len(ck["infos"]["curve"]) == 2
     shards = shard_files(os.path.join(out, "checkpoint.pt"))
     assert len(shards) == len(ck["__shards__"]) >= 2 and all(f.stat().st_size <= 0.1 * 2**20 for f in shards)
 
