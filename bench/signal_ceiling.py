@@ -36,6 +36,7 @@ import torch
 
 from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.benchmarks.signal_ceiling import PROBE_SCORES, ceiling, figure_rows
+from dexmani_warp.cli import add_out
 
 
 def main(argv=None) -> int:
@@ -47,8 +48,7 @@ def main(argv=None) -> int:
     ap.add_argument("--episode-share", type=float, default=0.2, help="groups held out as unseen episodes")
     ap.add_argument("--b-max", type=float, default=0.1, help="the bias clip (GuidanceConfig.b_max)")
     ap.add_argument("--json", default=None, help="write the figures here")
-    ap.add_argument("--out", default=None,
-                    help="also record them as FOLDER/result.json (kind signal_ceiling)")  # fmt: skip
+    add_out(ap, "also record them as FOLDER/result.json (kind signal_ceiling)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     res = ceiling(args.states, args.seeds, args.folds, args.epochs, args.episode_share, args.b_max)

@@ -36,7 +36,7 @@ import torch
 from dexmani_warp.atomic import atomic_write_json
 from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.benchmarks.sim_throughput import combos, figure_row, measure, settings_label
-from dexmani_warp.cli import add_device, run_main
+from dexmani_warp.cli import add_device, add_out, run_main
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -77,7 +77,7 @@ def main(argv=None) -> None:
         action="store_true",
         help="start the worlds at random points of their episodes (as training does): resets in every step",
     )
-    p.add_argument("--out", default=None, help="append the rows to this JSON file")
+    add_out(p, "append the rows to this JSON file")
     p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
     torch.set_num_threads(1)

@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 from dexmani_warp import results as R
+from dexmani_warp.cli import add_out
 from dexmani_warp.registry import guided_methods
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -149,7 +150,7 @@ def row_of(infos: dict, run: Path) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("run", type=Path, help="train/run.py output folder (holds checkpoint.pt)")
-    ap.add_argument("--out", type=Path, required=True, help="results/<date>_<gpu>_<topic>")
+    add_out(ap, "results/<date>_<gpu>_<topic>", required=True, type=Path)
     ap.add_argument("--topic", help="one line: what the run was for (default: method, task, hand, steps)")
     ap.add_argument("--notes", default="", help="what a reader must know to use the figures")
     ap.add_argument("--device-name", help="the card the run trained on, when not this machine's")

@@ -9,7 +9,7 @@ refusals) passes through unchanged; Ctrl-C exits with 130 and the word "interrup
 
 The flags several commands take are declared here, each with one name, one help text and one default:
 ``add_device`` (``--device``), ``add_num_envs`` (``--num-envs``, the world count; a command's older name
-stays an alias) and ``add_seed`` (``--seed``).
+stays an alias), ``add_seed`` (``--seed``) and ``add_out`` (``--out``, where the command writes).
 """
 
 from __future__ import annotations
@@ -25,6 +25,8 @@ DEBUG_FLAG = "--debug"
 DEVICE_HELP = "cpu | cuda | cuda:N"
 #: the start of every ``--num-envs`` help text
 NUM_ENVS_HELP = "parallel worlds"
+#: the start of every ``--out`` help text
+OUT_HELP = "output:"
 
 
 def _join(text: str, extra: str) -> str:
@@ -83,6 +85,17 @@ def add_seed(parser: argparse.ArgumentParser, default: int = 0, help_extra: str 
     """Declare ``--seed``: an int seed (default 0); ``help_extra`` says what it seeds."""
     text = f"seed {help_extra}" if help_extra else "seed"
     parser.add_argument("--seed", type=int, default=default, help=f"{text} (default {default})")
+
+
+def add_out(
+    parser: argparse.ArgumentParser, what: str, default=None, *, required: bool = False, type=str
+) -> None:
+    """Declare ``--out``: where the command writes (``what``: the file or folder and, where ``default`` is
+    None, what the command does without it). A non-None ``default`` is shown after ``what``."""
+    text = f"{OUT_HELP} {what}"
+    if default is not None and not required:
+        text += f" (default: {default})"
+    parser.add_argument("--out", type=type, default=default, required=required, help=text)
 
 
 def add_verbose_flag(parser: argparse.ArgumentParser) -> None:

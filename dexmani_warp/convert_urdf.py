@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_out, run_main
 from dexmani_warp.hands.registry import BUILTIN, HandMeta, per_joint
 from dexmani_warp.hands.spec import FINGER_SLOTS
 from dexmani_warp.hands.urdf_model import ConversionError, Robot, read_urdf
@@ -236,7 +236,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Convert a hand URDF to a UsdPhysics .usda with dexmani hand metadata (docs/hands.md).",
     )
     p.add_argument("urdf", help="input URDF file")
-    p.add_argument("--out", required=True, help="output .usda path (written atomically)")
+    add_out(p, ".usda path (written atomically)", required=True)
     p.add_argument(
         "--name", help="hand name (default: URDF file stem); a built-in name loads its registry metadata"
     )

@@ -15,6 +15,7 @@ from dexmani_warp.cli import (
     NUM_ENVS_HELP,
     add_device,
     add_num_envs,
+    add_out,
     add_seed,
     cuda_when_available,
     one_line,
@@ -216,8 +217,9 @@ def test_device_has_the_shared_help_and_its_default(target):
 
 
 def test_no_command_declares_the_common_flags_itself():
-    """--device, --num-envs and the world count's older names come from dexmani_warp.cli only."""
-    common = {"--device", "--num-envs", "--envs", "--worlds", "--seed"}
+    """--device, --num-envs and the world count's older names, --seed and --out come from dexmani_warp.cli
+    only."""
+    common = {"--device", "--num-envs", "--envs", "--worlds", "--seed", "--out"}
     found = []
     for folder in ("dexmani_warp", "kernels", "tasks", "train", "bench"):
         for f in sorted((ROOT / folder).rglob("*.py")):
@@ -253,3 +255,12 @@ def test_the_helpers_declare_one_name_help_and_default():
     r = argparse.ArgumentParser()
     add_device(r, resolve=True)
     assert r.parse_args([]).device == cuda_when_available()
+    o = argparse.ArgumentParser()
+    add_out(o, "the page", pathlib.Path("docs/x.md"), type=pathlib.Path)
+    assert o.parse_args([]).out == pathlib.Path("docs/x.md") and o.parse_args(["--out", "y"]).out.name == "y"
+    assert o._option_string_actions["--out"].help == "output: the page (default: docs/x.md)"
+    w = argparse.ArgumentParser()
+    add_out(w, "run folder", required=True)
+    with pytest.raises(SystemExit):
+        w.parse_args([])
+    assert w._option_string_actions["--out"].help == "output: run folder"

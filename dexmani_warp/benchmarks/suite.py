@@ -37,7 +37,7 @@ from pathlib import Path
 from dexmani_warp import results as R
 from dexmani_warp.benchmarks.record import ROOT
 from dexmani_warp.benchmarks.suite_steps import PRESETS, Step, steps_of
-from dexmani_warp.cli import add_device
+from dexmani_warp.cli import add_device, add_out
 
 LOG_LIMIT = 64_000  # bytes of a step's log kept beside its result.json (the tail, when longer)
 # Warp's start-up block and per-module load lines: thousands of lines that say nothing about the figures
@@ -145,7 +145,7 @@ def run_step(step: Step, folder: Path, a, env: dict, timeout: float | None) -> b
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("preset", choices=(*PRESETS, "all"), help="which steps to run (all: every preset in turn)")
-    p.add_argument("--out", default=None, help="run folder (default: results/<date>_<gpu>_<preset> here)")
+    add_out(p, "run folder (default: results/<date>_<gpu>_<preset> here)")
     add_device(p)
     p.add_argument(
         "--tiny", action="store_true", help="smoke-test sizes (a few worlds and steps), e.g. on a CPU"

@@ -23,7 +23,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from dexmani_warp.cli import add_device, add_num_envs, add_verbose_flag, quiet_startup
+from dexmani_warp.cli import add_device, add_num_envs, add_out, add_verbose_flag, quiet_startup
 from dexmani_warp.evaluation import POLICIES, EvalConfig, evaluate_run, partial_results, summary_lines
 from dexmani_warp.evaluation.aggregate import format_stat
 
@@ -51,7 +51,7 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--objects", default="", help="comma list of object names to evaluate (default: all)")
     p.add_argument("--prior", default=None, help="frozen prior .pt, if the one in the checkpoint moved")
     p.add_argument("--tag", default=None, help="writes eval_<tag>.json (default: <episodes>x<seeds>)")
-    p.add_argument("--out", default=None, help="JSON path (default: <run folder>/eval_<tag>.json)")
+    add_out(p, "JSON path (default: <run folder>/eval_<tag>.json)")
     p.add_argument("--no-quality", action="store_true", help="skip TCI / LDLJ / SPARC")
     p.add_argument("--no-landscape", action="store_true", help="skip the energy landscape (DexMani)")
     p.add_argument(

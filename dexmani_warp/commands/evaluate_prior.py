@@ -17,7 +17,7 @@ from pathlib import Path
 import torch
 
 from dexmani_warp.atomic import atomic_path, atomic_write_json
-from dexmani_warp.cli import add_device
+from dexmani_warp.cli import add_device, add_out
 from dexmani_warp.prior.config import PriorConfig
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.evaluation import energy_landscape, evaluate_prior, landscape_basis
@@ -110,9 +110,7 @@ def main(argv=None) -> int:
     p.add_argument(
         "--synthetic", type=int, default=0, metavar="N", help="N synthetic windows instead of --data"
     )
-    p.add_argument(
-        "--out", type=Path, default=None, help="folder for eval.json + landscape.png (default: CKPT's)"
-    )
+    add_out(p, "folder for eval.json + landscape.png (default: CKPT's)", type=Path)
     p.add_argument("--frame", type=int, default=0, help="index among valid windows for the landscape")
     p.add_argument("--batch-size", type=int, default=512)
     p.add_argument("--max-batches", type=int, default=0, help="0 = all")

@@ -19,7 +19,7 @@ import os
 import torch
 
 from dexmani_warp.atomic import atomic_write_json
-from dexmani_warp.cli import add_debug_flag, add_verbose_flag, quiet_startup
+from dexmani_warp.cli import add_debug_flag, add_out, add_verbose_flag, quiet_startup
 from dexmani_warp.runs import OutputError, check_writable
 
 EXPORT_FILES = ("policy.pt", "policy.onnx", "export.json")  # what an export writes into --out
@@ -28,7 +28,7 @@ EXPORT_FILES = ("policy.pt", "policy.onnx", "export.json")  # what an export wri
 def parse_args(argv=None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("checkpoint", help="checkpoint.pt of a train/run.py run (or the run folder)")
-    p.add_argument("--out", required=True, help="output folder for policy.pt / policy.onnx / export.json")
+    add_out(p, "folder for policy.pt / policy.onnx / export.json", required=True)
     p.add_argument(
         "--prior", default=None, help="frozen prior .pt (default: the path recorded in the checkpoint)"
     )

@@ -17,7 +17,7 @@ import math
 import os
 
 from dexmani_warp.atomic import atomic_path
-from dexmani_warp.cli import add_debug_flag
+from dexmani_warp.cli import add_debug_flag, add_out
 
 FIELDS = ("env_steps", "success_rate", "mean_angle")
 
@@ -119,7 +119,7 @@ def plot(runs: list[str], out: str, title: str = ""):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="run folders (or curve.json / curve.csv files)")
-    p.add_argument("--out", default="curves.png")
+    add_out(p, "the PNG", "curves.png")
     p.add_argument("--title", default="")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out (default: refuse it)")
     add_debug_flag(p)

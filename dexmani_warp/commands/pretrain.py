@@ -31,7 +31,7 @@ from pathlib import Path
 import torch
 import torch.distributed as dist
 
-from dexmani_warp.cli import add_debug_flag, add_device, add_seed
+from dexmani_warp.cli import add_debug_flag, add_device, add_out, add_seed
 from dexmani_warp.prior.config import PRESETS, VARIANTS, make_config
 from dexmani_warp.prior.data import object_ids, parse_ids, split_objects, window_dataset
 from dexmani_warp.prior.distributed import DistInfo, init_distributed, main_first
@@ -61,7 +61,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         metavar="N",
         help="train on N random dataset-shaped windows instead of --data (smoke tests, benchmarks)",
     )
-    p.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, export, TensorBoard)")
+    add_out(p, "run folder (checkpoints, export, TensorBoard)", required=True, type=Path)
     p.add_argument(
         "--resume", action="store_true", help="continue the run in --out (a fresh start if it has none)"
     )

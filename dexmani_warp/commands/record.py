@@ -28,6 +28,7 @@ from dexmani_warp.cli import (
     add_debug_flag,
     add_device,
     add_num_envs,
+    add_out,
     add_seed,
     add_verbose_flag,
     quiet_startup,
@@ -266,9 +267,7 @@ def parse_args(argv=None) -> argparse.Namespace:
         "--split", choices=("seen", "unseen", "all"), default="seen", help="objects (default seen)"
     )
     add_num_envs(p, 4, "side by side", aliases=("--worlds",))
-    p.add_argument(
-        "--out", default=None, help=f"video file {'|'.join(FORMATS)} (default <run dir>/rollout.mp4)"
-    )
+    add_out(p, f"video file {'|'.join(FORMATS)} (default: <run dir>/rollout.mp4)")
     add_device(p)
     p.add_argument("--steps", type=int, default=None, help="control steps (default: one episode)")
     p.add_argument("--every", type=int, default=1, help="control steps per frame (default 1: real time)")

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from dexmani_warp.atomic import atomic_write_json, atomic_write_text
+from dexmani_warp.cli import add_out
 from dexmani_warp.hands.registry import TRANSFER_HANDS
 from dexmani_warp.registry import task_names
 
@@ -201,7 +202,7 @@ def _clean(x):
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("results", type=Path, help="results folder of train/experiments.py")
-    p.add_argument("--out", type=Path, default=Path("docs/results.md"), help="the Markdown page")
+    add_out(p, "the Markdown page", Path("docs/results.md"), type=Path)
     p.add_argument("--json", type=Path, default=None, help="the JSON behind it (default: --out with .json)")
     p.add_argument("--figures", type=Path, default=None, help="PNG folder (default: <out stem>_figures/)")
     p.add_argument("--eval-tag", default="1000x3", help="read eval_<tag>.json (the paper's protocol: 1000x3)")

@@ -13,7 +13,7 @@ import io
 import os
 from dataclasses import dataclass
 
-from dexmani_warp.cli import add_debug_flag, add_device, add_num_envs, add_seed, add_verbose_flag
+from dexmani_warp.cli import add_debug_flag, add_device, add_num_envs, add_out, add_seed, add_verbose_flag
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.evaluation import QUICK, EvalConfig
 from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
@@ -71,9 +71,7 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
         help="PPO iterations to run (default: 3 on CPU, 2000 on GPU); with --resume: this many more",
     )
     add_device(p, help_extra="torchrun: per rank")
-    p.add_argument(
-        "--out", default=None, help="run folder (default: runs/<task>_<hand>_<method>[-<guidance>])"
-    )
+    add_out(p, "run folder (default: runs/<task>_<hand>_<method>[-<guidance>])")
     p.add_argument(
         "--resume",
         action="store_true",

@@ -272,12 +272,12 @@ def main(argv=None) -> int:
     from tqdm import tqdm
 
     from dexmani_warp.atomic import atomic_write_json
-    from dexmani_warp.cli import add_debug_flag
+    from dexmani_warp.cli import add_debug_flag, add_out
     from dexmani_warp.runs import OutputError, claim_output
 
     d = SynthConfig()
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default="data/human", help="output folder (default: data/human)")
+    add_out(ap, "folder of the recordings", "data/human")
     ap.add_argument(
         "--recordings", type=int, default=d.recordings, help=f"number of recordings ({d.recordings})"
     )

@@ -14,7 +14,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from dexmani_warp.atomic import atomic_replace_block
-from dexmani_warp.cli import run_main
+from dexmani_warp.cli import add_out, run_main
 from dexmani_warp.registry import object_keys
 
 from . import caps, faucets, rotate
@@ -87,7 +87,7 @@ def update_docs(manifests: dict, docs: Path = DOCS) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", type=Path, default=ASSETS_ROOT, help="objects root (default: %(default)s)")
+    add_out(ap, "objects root", ASSETS_ROOT, type=Path)
     ap.add_argument("--cache", type=Path, default=CACHE, help="coacd cache folder (default: %(default)s)")
     ap.add_argument("--docs", type=Path, default=DOCS, help="catalogue to refresh (default: %(default)s)")
     ap.add_argument("--no-docs", action="store_true", help="do not touch the catalogue")
