@@ -268,6 +268,7 @@ def run_rows(runs, policy: str) -> list[dict]:
                 trained_env_steps=ev["run"].get("env_steps"),
                 protocol=f"{st['episodes_per_object']} episodes/object x {st['seeds']} seeds, {policy}",
                 commit=(ev["provenance"].get("git_commit") or "")[:10],
+                dirty=bool(ev["provenance"].get("git_dirty")),
                 device=ev["provenance"].get("device_name"),
                 **{s: res.get(s, {}).get("success_rate") for s in ("seen", "unseen")},
             )
@@ -297,8 +298,11 @@ def runs_markdown(rows: list[dict]) -> list[str]:
                 _fmt({"mean": c["mean"] * 100, "std": c["std"] and c["std"] * 100}, 1) if c else "n/a"
             )
         steps = r["trained_env_steps"] or r["curve_env_steps"]
+        # the checkout's commit where the evaluation ran; "+ changes": its tree differed from that commit
+        commit = f"`{r['commit']}`" if r["commit"] else "not recorded"
+        commit += " + changes" if r.get("dirty") else ""
         lines.append(
             f"| {r['name']} | {steps / 1e6:.2f} M | {cells[0]} | {cells[1]} | {r['protocol']} | "
-            f"`{r['commit']}` | {r['device']} |"
+            f"{commit} | {r['device']} |"
         )
     return lines + [""]

@@ -157,6 +157,8 @@ def test_tables_in_the_paper_layout(results, tmp_path, capsys):
     cap = data["curves"]["cap_leap"]["series"]
     assert cap["PPO"]["seeds"] == [0, 1, 2] and cap["PPO"]["min"][0] == pytest.approx(0.1)
     assert cap["PPO"]["max"][0] == pytest.approx(0.12) and "VTM" in cap  # curves of unevaluated runs too
+    # every run: where its evaluation ran (the fixture's commit, no uncommitted changes)
+    assert "| `0123456789` | NVIDIA H100 |" in md and "+ changes" not in md
     vtm = next(r for r in data["runs"] if r["method"] == "vtm")
     assert not vtm["evaluated"] and vtm["curve_env_steps"] == 5000
     assert "| cap_leap_vtm_s0 | 0.01 M (curve) | not evaluated |" in md
@@ -196,6 +198,7 @@ def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_p
     ppo = res / "runs" / "cap_leap_ppo_s0"
     ev = json.loads((ppo / "eval_10x2.json").read_text())
     ev["run"]["env_steps"] = 9000  # one PPO seed trained longer than every other run
+    ev["provenance"].update(git_commit="", git_dirty=True)  # evaluated where no commit was known
     (ppo / "eval_10x2.json").write_text(json.dumps(ev))
     dm = res / "runs" / "cap_leap_dexmani_s0" / "curve.csv"
     dm.write_text("iteration,env_steps,success_rate,mean_angle,contacts_per_state,two_contact_share\n"
@@ -210,6 +213,7 @@ def test_decisive_names_a_deficit_unequal_budgets_contacts_and_the_reading(tmp_p
     assert "| PPO | 5,000, 9,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | — | — |" in md
     assert "| DexMani | 5,000 | 0.40 ± 0.00 | -20.0 ± 0.0 | -4.0 ± 0.0 | 0.90 | 20.0 % |" in md
     assert "do not compare at one budget" in md and "**Reading.** Zero guidance is ahead." in md
+    assert "| not recorded + changes | NVIDIA H100 |" in md
     # DexMani seed 0's curve is one chunk (the whole run): not drawn, said under the figure
     assert "Not drawn in cap / leap: DexMani (1 run): their curve is one chunk" in md
     series = json.loads(out.with_suffix(".json").read_text())["curves"]["cap_leap"]["series"]
