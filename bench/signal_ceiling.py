@@ -22,6 +22,9 @@ scores (the human prior's energy, greedy-M, random, the kinematic rule) on the s
 the human prior does not: the transfer from human to robot is; (d) fails: the turn of the next control step
 is not predictable from the state.
 
+``--gates G ...``: the human prior's scores also on the states whose gap S(a0) - S(a*) is at least G (where
+a ``guidance.min_gap=G`` bias speaks) and on the rest.
+
 ``bias``: for each score's pick, the cosine of the bias b = clip(a* - a0, b_max) with the least-squares
 gradient of Δθ over the state's perturbations (g = pinv(Xi) (Δθ_k - Δθ_0)), for the argmin and for a
 softmin-weighted b = clip(sum_k w_k xi_k) with w = softmax(-(E - min E) / (tau std E)).
@@ -47,11 +50,15 @@ def main(argv=None) -> int:
     ap.add_argument("--epochs", type=int, default=200, help="full-batch epochs per model (200)")
     ap.add_argument("--episode-share", type=float, default=0.2, help="groups held out as unseen episodes")
     ap.add_argument("--b-max", type=float, default=0.1, help="the bias clip (GuidanceConfig.b_max)")
+    ap.add_argument("--gates", type=float, nargs="*", default=[],
+                    help="also split the human prior's scores at these gaps S(a0) - S(a*) (guidance.min_gap)")
     ap.add_argument("--json", default=None, help="write the figures here")
     add_out(ap, "also record them as FOLDER/result.json (kind signal_ceiling)")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    res = ceiling(args.states, args.seeds, args.folds, args.epochs, args.episode_share, args.b_max)
+    res = ceiling(
+        args.states, args.seeds, args.folds, args.epochs, args.episode_share, args.b_max, args.gates
+    )
     res = {**res, "settings": vars(args)}
     S = res["states"]
     for rung, rr in res["rungs"].items():
@@ -68,6 +75,11 @@ def main(argv=None) -> int:
     for k, v in res["bias"].items():
         print(f"bias cos with dΔθ/da, {k:18s} " + "  ".join(
             f"{n} {r['mean']:+.3f} ± {r['sem']:.3f}" for n, r in v.items()))  # fmt: skip
+    for k, by_gate in res.get("gates", {}).items():
+        for g, sides in by_gate.items():
+            print(f"{k:18s} gap >= {g}: " + "  ".join(
+                f"{side} {r['states']} states, Spearman {r['spearman']['mean']:+.3f} ± "
+                f"{r['spearman']['sem']:.3f}" for side, r in sides.items()))  # fmt: skip
     if args.json:
         from dexmani_warp.atomic import atomic_write_json
 

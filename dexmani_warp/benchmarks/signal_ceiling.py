@@ -178,9 +178,36 @@ def summarize(per: dict) -> dict:
     return {k: mean_sem(v) for k, v in per.items()}
 
 
+def score_gap(score: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """S(a0) - min over the valid candidates of S, per state [S] (+inf where a0 is invalid): what
+    ``GuidanceConfig.min_gap`` compares."""
+    s = np.where(valid, score, np.inf)
+    return s[:, 0] - s.min(1)
+
+
+def gated(st: dict, keys, gates) -> dict:
+    """Per score key and gate G: the probe's figures on the states whose gap S(a0) - S(a*) is >= G (where a
+    ``guidance.min_gap=G`` bias speaks) and on the rest, with their counts."""
+    V, dt, rand = st["valid"], st["dtheta"], st["score_random"]
+    out = {}
+    for k in keys:
+        score = st[f"score_{k}"]
+        per = per_state(score, dt, V, rand)
+        gap = score_gap(score, V)
+        out[k] = {}
+        for g in gates:
+            above = gap >= g
+            out[k][f"{g:g}"] = {
+                side: {**{f: mean_sem(v[m]) for f, v in per.items()}, "states": int(m.sum())}
+                for side, m in (("above", above), ("below", ~above))
+            }
+    return out
+
+
 def ceiling(paths: list[str], seeds: int = 3, folds: int = 5, epochs: int = 200, episode_share: float = 0.2,
-            b_max: float = 0.1) -> dict:  # fmt: skip
-    """The figures of the ceiling on the states of ``paths`` (states.npz of the probe)."""
+            b_max: float = 0.1, gates=()) -> dict:  # fmt: skip
+    """The figures of the ceiling on the states of ``paths`` (states.npz of the probe); ``gates``: gaps G
+    at which the human prior's scores are also split (``gated``)."""
     st = load_states(paths)
     S = st["dtheta"].shape[0]
     n_obj = np.unique(st["object"]).size
@@ -204,6 +231,8 @@ def ceiling(paths: list[str], seeds: int = 3, folds: int = 5, epochs: int = 200,
             "per_seed": [{k: b[k]["mean"] for k in b} for b in by_seed],
         }  # fmt: skip
     res["bias"] = {k: bias_cosines(st, st[f"score_{k}"], b_max) for k in PROBE_SCORES}
+    if gates:
+        res["gates"] = gated(st, [k for k in PROBE_SCORES if k.startswith("energy")], gates)
     return res
 
 
@@ -230,6 +259,12 @@ def figure_rows(paths: list[str], res: dict) -> list[dict]:
     for name, o in res["probe"].items():
         rows.append({**base, "scorer": name, "trained_on": "human" if name.startswith("energy") else "—",
                      **_figs(o), "bias_cosine": res["bias"][name]["argmin"]["mean"]})  # fmt: skip
+    for name, by_gate in res.get("gates", {}).items():  # the states a min_gap gate keeps, and the rest
+        for g, sides in by_gate.items():
+            for side, sign in (("above", "≥"), ("below", "<")):
+                r = sides[side]
+                rows.append({**base, "scorer": f"{name}, gap {sign} {g}", "trained_on": "human",
+                             "states": r["states"], **_figs(r)})  # fmt: skip
     return rows
 
 

@@ -49,3 +49,27 @@ def test_ceiling_ladder_learns_a_predictable_turn_and_not_noise(tmp_path):
     assert {r["scorer"] for r in rec["figures"]} >= {"d_actions", "random"}
     page = report.report(found, R.sim_defaults(), tmp_path)
     assert "The ceiling of the signal" in page and "| d_actions | robot |" in page
+
+
+def test_gates_split_the_states_where_a_min_gap_bias_speaks(tmp_path):
+    """Where the energy's gap S(a0) - S(a*) is large it ranks the turn (here: by construction), elsewhere
+    it is noise: the split at G finds it and counts the states on each side."""
+    st = _states(S=120)
+    rng = np.random.default_rng(1)
+    decisive = np.arange(120) < 40
+    score = rng.random((120, 9)).astype(np.float32)
+    score[decisive] = -10.0 * st["dtheta"][decisive]  # large spread, ordered by the turn
+    score[decisive, 0] = score[decisive].max(1) + 1.0  # a0 the worst: gap > 1
+    st["score_energy_local"] = score
+    got = signal_ceiling.gated(st, ["energy_local"], [1.0])["energy_local"]["1"]
+    assert got["above"]["states"] == 40 and got["below"]["states"] == 80
+    assert got["above"]["spearman"]["mean"] > 0.6 > 0.3 > abs(got["below"]["spearman"]["mean"])
+    valid = np.ones((2, 9), bool)
+    valid[1, 0] = False  # a0 invalid: any valid pick is decisive (+inf), as GuidanceConfig.min_gap has it
+    gap = signal_ceiling.score_gap(np.tile(np.arange(9.0), (2, 1))[:, ::-1], valid)
+    assert gap[0] == 8.0 and np.isinf(gap[1])
+    res = {"states": 120, "objects": 6, "rungs": {}, "probe": {}, "bias": {},
+           "gates": {"energy_local": {"1": got}}}  # fmt: skip
+    rows = signal_ceiling.figure_rows([str(tmp_path / "states.npz")], res)
+    assert [(r["scorer"], r["states"]) for r in rows] == [("energy_local, gap ≥ 1", 40),
+                                                          ("energy_local, gap < 1", 80)]  # fmt: skip
