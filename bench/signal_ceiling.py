@@ -80,16 +80,16 @@ def main(argv=None) -> int:
             print(f"{k:18s} gap >= {g}: " + "  ".join(
                 f"{side} {r['states']} states, Spearman {r['spearman']['mean']:+.3f} ± "
                 f"{r['spearman']['sem']:.3f}" for side, r in sides.items()))  # fmt: skip
-    if args.json:
-        from dexmani_warp.atomic import atomic_write_json
-
-        atomic_write_json(args.json, res, indent=1)
     if args.out:
         rows = figure_rows(args.states, res)
         topic = f"the ceiling of the signal on {rows[0]['task']}"
         settings = {k: v for k, v in vars(args).items() if k not in ("json", "out")}
         cmd = [command_line("bench/signal_ceiling.py", argv)]
         write_result(args.out, "signal_ceiling", topic, rows, "cpu", cmd, settings)
+    if args.json:  # after the record, whose commit would otherwise count this file as a change
+        from dexmani_warp.atomic import atomic_write_json
+
+        atomic_write_json(args.json, res, indent=1)
     return 0
 
 
