@@ -24,7 +24,7 @@ import torch
 
 from dexmani_warp.benchmarks.contact_peaks import measure
 from dexmani_warp.benchmarks.record import command_line, write_result
-from dexmani_warp.cli import add_device, add_num_envs, run_main
+from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, add_num_envs, run_main, sim_fields
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -37,9 +37,10 @@ def main(argv=None) -> None:
     p.add_argument("--steps", type=int, default=30, help="control steps per hand x task")
     p.add_argument("--actions", choices=("violent", "smooth", "ppo0"), default="violent")
     add_device(p, resolve=True)
-    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    add_env_overrides(p, SIM_PATHS, "sim.njmax=150")
     p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
+    a.sim = sim_fields(a.env)
     torch.set_num_threads(1)
     from dexmani_warp import results as R
 

@@ -126,7 +126,7 @@ class Printer(Progress):
 
 
 def main(argv=None) -> None:
-    from dexmani_warp.cli import add_device, add_num_envs
+    from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, add_num_envs, sim_fields
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     cuda = torch.cuda.is_available()
@@ -176,12 +176,11 @@ def main(argv=None) -> None:
     ap.add_argument(
         "--preset", default="throughput", help="PPO preset of the iteration benchmark (rl/ppo.py)"
     )
-    ap.add_argument(
-        "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides of the task env"
-    )
+    add_env_overrides(ap, SIM_PATHS, "sim.collide_every=2")
     ap.add_argument("--json", default=None, help="write every figure, device and versions to this file")
     ap.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     args = ap.parse_args(argv)
+    args.sim = sim_fields(args.env)
     torch.set_num_threads(1) if args.device == "cpu" else None
     out = run(args, Printer())
     if args.json:

@@ -3,7 +3,7 @@
     python bench/sim_profile.py                          # LEAP + cap, 8192 envs, CUDA
     python bench/sim_profile.py --hand shadow --num-envs 4096
     python bench/sim_profile.py --device cpu --num-envs 2 --steps 2   # CPU smoke run
-    python bench/sim_profile.py --sim contact_gap=0.01 iterations=20   # SimCfg overrides (field=value)
+    python bench/sim_profile.py --env sim.contact_gap=0.01 sim.iterations=20   # SimCfg overrides
 
 Parts: one collision pass (``CollisionPipeline.collide``), one MuJoCo-Warp substep (``solver.step``), the
 contact sensor update, fingertip FK + Jacobians, the whole captured physics graph (all substeps + sensing),
@@ -26,7 +26,7 @@ import torch
 
 from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.benchmarks.sim_profile import figures, profile
-from dexmani_warp.cli import add_device, add_num_envs, run_main
+from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, add_num_envs, run_main, sim_fields
 
 
 def main(argv=None) -> None:
@@ -42,9 +42,10 @@ def main(argv=None) -> None:
         help="also profile 3 env.steps (torch.profiler + CUPTI): print the "
         "top GPU kernels and write a Chrome trace to this file",
     )
-    ap.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    add_env_overrides(ap, SIM_PATHS, "sim.contact_gap=0.01")
     ap.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = ap.parse_args(argv)
+    a.sim = sim_fields(a.env)
     torch.set_num_threads(1)
 
     def on_ready(p: dict) -> None:

@@ -4,7 +4,7 @@
     python bench/sim_throughput.py --quick              # CPU smoke: N = 2, LEAP, cap
     python bench/sim_throughput.py --hands leap --tasks cap rotate --sizes 8192 --out bench.json
     python bench/sim_throughput.py --hands allegro shadow --tasks --sizes 8192   # hands on cap only
-    python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --sim dt=1/120 njmax=64
+    python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --env sim.dt=1/120 sim.njmax=64
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --variants "" tolerance=1e-6 \
         iterations=5,collide_every=2        # one row per SimCfg override set, all in one process
     python bench/sim_throughput.py --hands leap --tasks --sizes 8192 --protocol paper --random-episode-length
@@ -36,7 +36,7 @@ import torch
 from dexmani_warp.atomic import atomic_write_json
 from dexmani_warp.benchmarks.record import command_line, write_result
 from dexmani_warp.benchmarks.sim_throughput import combos, figure_row, measure, settings_label
-from dexmani_warp.cli import add_device, add_out, run_main
+from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, add_out, run_main, sim_fields
 from dexmani_warp.hands.registry import BUILTIN
 from dexmani_warp.registry import task_names
 
@@ -59,15 +59,14 @@ def main(argv=None) -> None:
     p.add_argument("--sizes", nargs="+", type=int, default=None, help="N (default 1024 4096 8192)")
     p.add_argument("--steps", type=int, default=None, help="timed control steps (default 50; quick 3)")
     add_device(p)
-    p.add_argument(
-        "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides (dt=1/120 ...)"
-    )
+    add_env_overrides(p, SIM_PATHS, "sim.dt=1/120 sim.njmax=64")
     p.add_argument(
         "--variants",
         nargs="*",
         default=[""],
         metavar="F=V[,F=V]",
-        help="override sets, one row each on top of --sim ('' = --sim alone), built in turn by one process",
+        help="SimCfg override sets, one row each on top of --env ('' = --env alone), built in turn by one "
+        "process",
     )
     p.add_argument(
         "--protocol", default="default", help="task protocol (tasks/cfg.py PROTOCOLS: default | paper)"
@@ -80,6 +79,7 @@ def main(argv=None) -> None:
     add_out(p, "append the rows to this JSON file")
     p.add_argument("--result", default=None, metavar="DIR", help="also write DIR/result.json (the figures)")
     a = p.parse_args(argv)
+    a.sim = sim_fields(a.env)
     torch.set_num_threads(1)
     import warp as wp
 

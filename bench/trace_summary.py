@@ -7,7 +7,8 @@ Sums the GPU kernels, memsets and copies of the trace (``--steps`` env.steps, 3 
 parts — Newton's narrow phase, broad phase and AABBs, MuJoCo-Warp's solver passes (gradient / Hessian,
 line search, constraint update), the rest (smooth dynamics, FK, sensing, torch) — and prints ms per step
 and the top kernels. Kernels inside a CUDA-graph conditional node (MuJoCo-Warp's solver loop with
-``solver_loop=conditional``) are not in the trace; profile with ``--sim solver_loop=unrolled`` to see them.
+``solver_loop=conditional``) are not in the trace; profile with ``--env sim.solver_loop=unrolled`` to see
+them.
 """
 
 from __future__ import annotations

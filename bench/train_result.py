@@ -51,6 +51,8 @@ def command_of(args: dict, defaults: dict) -> str:
     for key, value in args.items():
         if key in NOT_IN_COMMAND or (key not in ALWAYS_IN_COMMAND and value == defaults.get(key, object())):
             continue
+        if value == [] and key not in defaults:  # an empty list of a flag the command no longer has
+            continue
         flag = "--" + key.replace("_", "-")
         if value is True:
             words.append(flag)
@@ -108,8 +110,8 @@ def infos_from_command(run: Path, command: str, run_py) -> dict:
 
 
 def sim_of(build: dict) -> dict:
-    """The complete SimCfg (a dict) the run's env used: the protocol's recorded ``sim.*`` entries, --env and
-    --sim applied (rl/build.py ``BuildCfg.env_overrides``)."""
+    """The complete SimCfg (a dict) the run's env used: the protocol's recorded ``sim.*`` entries and the
+    run's --env entries applied (rl/build.py ``BuildCfg.env_overrides``)."""
     import dataclasses
 
     from dexmani_warp.tasks.cfg import SimCfg
@@ -125,7 +127,9 @@ def row_of(infos: dict, run: Path) -> dict:
     build, curve = infos["build"], infos["curve"]
     if not curve:
         raise SystemExit(f"{run / 'checkpoint.pt'}: the curve is empty (no chunk finished)")
-    sim = list(build.get("sim") or [])
+    from dexmani_warp.rl.build import BuildCfg
+
+    env = BuildCfg.from_dict(build).env  # the --env entries (physics recorded apart joins them as sim.*)
     row = {
         "method": infos.get("method", build["method"]),
         "guidance": infos.get("guidance") if infos.get("method") in guided_methods() else None,
@@ -134,9 +138,9 @@ def row_of(infos: dict, run: Path) -> dict:
         "num_envs": build["num_envs"] * int(infos.get("world_size", 1)),
         "preset": build.get("preset"),
         "protocol": build.get("protocol", "default"),
-        "env": list(build.get("env") or []),
+        "env": env,
         "seed": build.get("seed"),
-        "sim": sim,
+        "sim": [e[len("sim.") :] for e in env if e.startswith("sim.")],  # SimCfg FIELD=VALUE, as other rows
         "sim_resolved": sim_of(build),
         # the protocol's entries as the run recorded them (its env is built from these)
         "protocol_settings": build.get("protocol_settings"),
@@ -186,7 +190,7 @@ def main(argv=None) -> int:
         "device": device,
         "versions": R.versions(),
         "command": [command_of(infos["args"], vars(run_py.parse_args([])))],
-        "settings": {k: row[k] for k in ("preset", "env", "sim") if row[k]}
+        "settings": {k: row[k] for k in ("preset", "env") if row[k]}
         | ({"protocol": row["protocol"]} if row["protocol"] != "default" else {}),
         "figures": [row],
         "files": {"curve.csv": "the run's curve (one row per chunk)", "curve.json": "the same as JSON"},

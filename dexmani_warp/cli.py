@@ -9,7 +9,10 @@ refusals) passes through unchanged; Ctrl-C exits with 130 and the word "interrup
 
 The flags several commands take are declared here, each with one name, one help text and one default:
 ``add_device`` (``--device``), ``add_num_envs`` (``--num-envs``, the world count; a command's older name
-stays an alias), ``add_seed`` (``--seed``) and ``add_out`` (``--out``, where the command writes).
+stays an alias), ``add_seed`` (``--seed``), ``add_out`` (``--out``, where the command writes) and
+``add_env_overrides`` (``--env``, settings as dotted paths into the config dataclasses: ``sim.dt=1/120``,
+``reset.joint_noise=0.3``, ``ppo.gamma=0.96``; the one override vocabulary of training, evaluation and the
+benchmarks).
 """
 
 from __future__ import annotations
@@ -27,6 +30,14 @@ DEVICE_HELP = "cpu | cuda | cuda:N"
 NUM_ENVS_HELP = "parallel worlds"
 #: the start of every ``--out`` help text
 OUT_HELP = "output:"
+#: the start of every ``--env`` help text
+ENV_HELP = "settings as dotted paths PATH=VALUE"
+#: what ``--env`` takes where a command builds a whole task env (tasks/cfg.py ``task_overrides``)
+ENV_PATHS = (
+    "TaskCfg fields, sim.* (SimCfg), reset.*, obs.*, reward.* (the task's reward config), ppo.* (PPOCfg), "
+    "guidance.* (GuidanceConfig); later entries win"
+)
+SIM_PREFIX = "sim."
 
 
 def _join(text: str, extra: str) -> str:
@@ -96,6 +107,49 @@ def add_out(
     if default is not None and not required:
         text += f" (default: {default})"
     parser.add_argument("--out", type=type, default=default, required=required, help=text)
+
+
+class _RenamedToEnv(argparse.Action):
+    """``--sim FIELD=VALUE``, the earlier spelling of ``--env sim.FIELD=VALUE``: an error that names the
+    new spelling of exactly what was typed."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        typed = " ".join(SIM_PREFIX + v for v in values) or "sim.FIELD=VALUE"
+        parser.error(f"{option_string} is now --env {SIM_PREFIX}FIELD=VALUE: write --env {typed}")
+
+
+def add_env_overrides(
+    parser: argparse.ArgumentParser, paths: str = ENV_PATHS, example: str = "sim.dt=1/120"
+) -> None:
+    """Declare ``--env PATH=VALUE ...`` (dest ``env``, a list of strings): the command's settings as dotted
+    paths into the config dataclasses. ``paths`` says which paths the command takes (``SIM_PATHS`` for a
+    physics benchmark: ``sim_fields`` reads them). ``--sim`` is refused with the new spelling."""
+    parser.add_argument(
+        "--env",
+        nargs="*",
+        action="extend",  # --env a=1 --env b=2 keeps both
+        default=[],
+        metavar="PATH=VALUE",
+        help=f"{ENV_HELP}: {paths}; e.g. --env {example}",
+    )
+    parser.add_argument(
+        "--sim", nargs="*", action=_RenamedToEnv, default=argparse.SUPPRESS, help=argparse.SUPPRESS
+    )
+
+
+#: what ``--env`` takes in a command that varies the physics only
+SIM_PATHS = "sim.* only (SimCfg fields)"
+
+
+def sim_fields(entries: Sequence[str]) -> list[str]:
+    """The SimCfg ``FIELD=VALUE`` strings of ``--env sim.FIELD=VALUE`` entries, in order; a ValueError
+    naming an entry that is not a ``sim.*`` path (a physics benchmark varies nothing else)."""
+    out = []
+    for entry in entries:
+        if not entry.startswith(SIM_PREFIX):
+            raise ValueError(f"--env {entry}: this command takes {SIM_PATHS}, e.g. --env sim.njmax=200")
+        out.append(entry[len(SIM_PREFIX) :])
+    return out
 
 
 def add_verbose_flag(parser: argparse.ArgumentParser) -> None:

@@ -257,7 +257,8 @@ def now() -> tuple[str, str]:
 
 
 def sim_resolved(overrides: list[str] | tuple[str, ...] = ()) -> dict:
-    """The complete ``SimCfg`` (as a dict) that ``--sim overrides`` give on this code."""
+    """The complete ``SimCfg`` (as a dict) that ``overrides`` (FIELD=VALUE: ``--env sim.*`` entries without
+    their prefix) give on this code."""
     from dexmani_warp.tasks.cfg import sim_cfg_from_strings
 
     return dataclasses.asdict(sim_cfg_from_strings(list(overrides)))
@@ -269,7 +270,8 @@ def sim_defaults() -> dict:
 
 
 def fmt_value(key: str, value) -> str:
-    """A SimCfg value as ``--sim`` takes it: ``dt=1/240``, ``box_hulls=false``, ``contact_gap=1e-05``."""
+    """A SimCfg value as ``--env sim.FIELD=VALUE`` takes it: ``dt=1/240``, ``box_hulls=false``,
+    ``contact_gap=1e-05``."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if key == "dt" and value > 0 and abs(1 / value - round(1 / value)) < 1e-6:

@@ -37,7 +37,7 @@ CLASSES = (
     (
         "dexmani_warp.tasks.cfg",
         "SimCfg",
-        "physics: SolverMuJoCo (MuJoCo-Warp) and Newton's collision pipeline (`--sim field=value`)",
+        "physics: SolverMuJoCo (MuJoCo-Warp) and Newton's collision pipeline",
     ),
     ("dexmani_warp.tasks.cfg", "ObsCfg", "observation noise and the policy's tactile binarisation"),
     ("dexmani_warp.tasks.cfg", "ResetCfg", "per-episode randomisation of the initial state"),
@@ -66,6 +66,19 @@ CLASSES = (
     ("dexmani_warp.human.labels", "LabelConfig", "manipulability labels of the human recordings"),
     ("dexmani_warp.human.synth", "SynthConfig", "the synthetic human-demonstration generator"),
 )
+#: the ``--env`` path of each class the command line sets (tasks.cfg.task_overrides, rl.ppo.ppo_overrides,
+#: rl.guidance.guidance_overrides); tests/test_config_tables.py sets every field this way
+ENV_PATHS = {
+    "TaskCfg": "",
+    "SimCfg": "sim.",
+    "ObsCfg": "obs.",
+    "ResetCfg": "reset.",
+    "CapRewardCfg": "reward.",
+    "RotateRewardCfg": "reward.",
+    "PPOCfg": "ppo.",
+    "GuidanceConfig": "guidance.",
+}
+SCALARS = ("bool", "int", "float", "str", "float | None")
 UNIT_WORDS = ("m", "rad", "s", "Hz", "N", "kg", "rad/s", "m/s", "pixels", "pixel units", "counts", "frames")
 UNIT = re.compile(r"\[([^\],]*[^\],\d\s.][^\],]*)\]")  # "[rad/s]", "[1/m]"; not "[1024, 1024, 512]", "[5]"
 
@@ -172,6 +185,30 @@ def presets_table(base, presets: dict[str, object]) -> list[str]:
     return [f"| field | {' | '.join(names)} |", "|---" * (len(names) + 1) + "|", *rows]
 
 
+def env_fields(cls) -> list[str]:
+    """The fields of ``cls`` that ``--env`` sets: the scalar ones (guidance: ``OVERRIDABLE``)."""
+    if cls.__name__ == "GuidanceConfig":
+        from dexmani_warp.rl.guidance import OVERRIDABLE
+
+        return list(OVERRIDABLE)
+    from dexmani_warp.tasks.cfg import COMMAND_FIELDS
+
+    own = {"TaskCfg": COMMAND_FIELDS, "PPOCfg": ("num_envs",)}.get(cls.__name__, ())
+    return [f.name for f in dataclasses.fields(cls) if f.type in SCALARS and f.name not in own]
+
+
+def env_line(cls) -> list[str]:
+    """How the command line sets ``cls``'s fields, or nothing for a class it does not set."""
+    if cls.__name__ not in ENV_PATHS:
+        return []
+    path = ENV_PATHS[cls.__name__]
+    names = ", ".join(f"`{n}`" for n in env_fields(cls))
+    where = "`train/run.py`" + ("; the physics benchmarks take `sim.*` only" if path == "sim." else "")
+    if path == "reward.":
+        where += "; a field the run's task config lacks is refused"
+    return [f"Command line: `--env {path}FIELD=VALUE` ({where}) for {names}.", ""]
+
+
 def page() -> str:
     out = [
         "# Configuration defaults",
@@ -181,6 +218,11 @@ def page() -> str:
         "comment; the measurements behind the numeric ones are in `docs/benchmarks.md` (one folder of "
         "`results/` each) and the history of their changes in `CHANGELOG.md`.",
         "",
+        "Every setting a run can change is one vocabulary: `--env PATH=VALUE`, a dotted path into these "
+        "classes (`privileged_critic=false`, `sim.dt=1/120`, `reset.joint_noise=0.3`, `reward.w_vel=2`, "
+        "`ppo.gamma=0.96`, `guidance.min_gap=0.14`), applied over the protocol's settings, later entries "
+        "winning; `1/120`-style fractions are floats. Each class below says which fields it takes.",
+        "",
     ]
     for mod_name, cls_name, what in CLASSES:
         mod = importlib.import_module(mod_name)
@@ -189,6 +231,7 @@ def page() -> str:
         doc = cls.__doc__ or ""
         doc = "" if doc.startswith(f"{cls_name}(") else inspect.cleandoc(doc)  # dataclass's made-up docstring
         out += [f"## `{cls_name}` — {what}", "", f"`{file}`. {doc}".strip(), ""]
+        out += env_line(cls)
         out += render_table(table_of(cls))
         out.append("")
         if cls_name == "PPOCfg":

@@ -32,7 +32,7 @@ class SimCfg:
     solver_loop: str = "conditional"
     # friction cone: elliptic (the exact Coulomb cone). "pyramidal" (MuJoCo's default, incremental Newton
     # solver) is 1.3-1.5x faster at 8192 worlds but grips the caps about half as well per newton of squeeze
-    # and needs impratio 1: --sim cone=pyramidal impratio=1 njmax=300 collide_every=2 (docs/tasks.md)
+    # and needs impratio 1: --env sim.cone=pyramidal sim.impratio=1 sim.njmax=300 sim.collide_every=2
     cone: str = "elliptic"
     impratio: float = 10.0  # friction stiffer than the normal force; MuJoCo advises it for elliptic cones
     integrator: str = "implicitfast"  # MuJoCo's recommended one: implicit in the velocity-dependent forces
@@ -336,6 +336,12 @@ PROTOCOLS: dict[str, dict] = {
 }
 
 
+#: TaskCfg fields the command sets itself, which ``--env`` refuses: each has its own option (--task, --hand,
+#: --num-envs, --device, --seed, --objects-root, --episode-length) or, the split, is chosen per env by the
+#: command (training: seen; the evaluation: seen and unseen)
+COMMAND_FIELDS = ("task", "hand", "num_envs", "device", "seed", "split", "objects_root", "episode_length")
+
+
 def protocol_settings(protocol: str) -> dict:
     """A copy of ``PROTOCOLS[protocol]`` (FIELD: value), the settings a run records when it starts."""
     if protocol not in PROTOCOLS:
@@ -379,13 +385,12 @@ def task_overrides(
     items: list[str] | tuple[str, ...] = (),
     protocol: str = "default",
     settings: dict | None = None,
-    sim: list[str] | tuple[str, ...] = (),
 ) -> dict:
     """``make_env`` keyword overrides from a protocol and ``field=value`` strings
     (``privileged_critic=false``, ``reset.joint_noise=0.3``, ``obs.tactile_model=literal``,
-    ``sim.control_hz=20``); later items win. ``settings``: the protocol's recorded settings (a
-    checkpoint's), instead of ``PROTOCOLS[protocol]``. ``sim``: ``--sim`` strings, applied over the
-    protocol's ``sim.*`` entries. ``ppo.*`` entries are the PPO baseline's (``rl.ppo.ppo_overrides``) and
+    ``sim.control_hz=20``: the ``--env`` entries), applied over the protocol's; later items win.
+    ``settings``: the protocol's recorded settings (a checkpoint's), instead of ``PROTOCOLS[protocol]``.
+    ``ppo.*`` entries are the PPO baseline's (``rl.ppo.ppo_overrides``) and
     ``guidance.*`` the guidance's (``rl.guidance.guidance_overrides``), skipped here."""
     from dataclasses import fields, replace
 
@@ -408,15 +413,15 @@ def task_overrides(
                 "guidance)"
             )
         value = parse_field(f"--env {key}", text, types[name], f"{cls.__name__ if cls else 'reward'}.{name}")
-        if not grp and name in ("task", "hand", "num_envs", "device", "seed"):
-            raise ValueError(f"--env {key}: set by its own command-line option")
+        if not grp and name in COMMAND_FIELDS:
+            raise ValueError(f"--env {key}: set by the command itself, not --env (tasks.cfg.COMMAND_FIELDS)")
         (sub[grp] if grp else out)[name] = value
     if sub["reset"]:
         out["reset"] = replace(ResetCfg(), **sub["reset"])
     if sub["obs"]:
         out["obs"] = replace(ObsCfg(), **sub["obs"])
-    if sub["sim"] or sim:
-        out["sim"] = sim_cfg_from_strings(list(sim), base=sub["sim"])
+    if sub["sim"]:
+        out["sim"] = SimCfg(**sub["sim"])
     if sub["reward"]:
         out["reward"] = sub["reward"]  # fields over the task's own reward config (``apply_reward_fields``)
     return out
@@ -447,16 +452,17 @@ def apply_reward_fields(cfg: TaskCfg, values: dict) -> TaskCfg:
     return replace(cfg, reward=replace(cfg.reward, **values))
 
 
-def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), base: dict | None = None) -> SimCfg:
-    """``SimCfg`` with ``field=value`` overrides from the command line (``dt=1/120``, ``iterations=20``),
-    applied over ``base`` (SimCfg fields, e.g. the protocol's ``sim.*`` settings)."""
+def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), flag: str = "--env sim.") -> SimCfg:
+    """``SimCfg`` with ``field=value`` overrides (``dt=1/120``, ``iterations=20``: the ``sim.*`` entries of
+    ``--env`` without their prefix, ``cli.sim_fields``, or a benchmark's override sets); ``flag`` is how the
+    command line spells them, for the error that names a bad one."""
     from dataclasses import fields
 
     types = {f.name: f.type for f in fields(SimCfg)}
-    kw = dict(base or {})
+    kw = {}
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or key not in types:
-            raise ValueError(f"--sim {item!r}: expected field=value with field one of {sorted(types)}")
-        kw[key] = parse_field(f"--sim {key}", text, types[key], f"SimCfg.{key}")
+            raise ValueError(f"{flag}{item}: expected FIELD=VALUE with FIELD one of {sorted(types)}")
+        kw[key] = parse_field(f"{flag}{key}", text, types[key], f"SimCfg.{key}")
     return SimCfg(**kw)

@@ -15,7 +15,7 @@ import newton
 import numpy as np
 import warp as wp
 
-from dexmani_warp.cli import add_device
+from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, sim_fields
 
 from .base import make_solver
 from .cfg import SimCfg, sim_cfg_from_strings
@@ -132,12 +132,13 @@ def main(argv=None) -> None:
     p.add_argument("--masses", type=float, nargs="+", default=[0.001, 0.005, 0.02, 0.1], help="kg")
     p.add_argument("--dt", type=float, default=SimCfg().dt)
     p.add_argument("--settle", type=float, default=0.6, help="seconds simulated (mean over the last 0.1)")
-    p.add_argument("--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides")
+    add_env_overrides(p, SIM_PATHS, "sim.iterations=10")
     p.add_argument(
         "--armature", type=float, default=None, help="kg m² on every hand joint (default: metadata)"
     )
     add_device(p, "cpu")
     a = p.parse_args(argv)
+    a.sim = sim_fields(a.env)
     wp.config.quiet = True
     sim = sim_cfg_from_strings([*a.sim, f"dt={a.dt!r}"])
     print(

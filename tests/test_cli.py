@@ -1,5 +1,6 @@
 """dexmani_warp.cli: one-line errors, --debug for the traceback, SystemExit and Ctrl-C pass as they should;
-the common flags (--device, --num-envs, --seed) have one name, help and default in every command."""
+the common flags (--device, --num-envs, --seed, --out, --env) have one name, help and default in every
+command."""
 
 import argparse
 import ast
@@ -12,14 +13,17 @@ from script_loader import load_script
 
 from dexmani_warp.cli import (
     DEVICE_HELP,
+    ENV_HELP,
     NUM_ENVS_HELP,
     add_device,
+    add_env_overrides,
     add_num_envs,
     add_out,
     add_seed,
     cuda_when_available,
     one_line,
     run_main,
+    sim_fields,
 )
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -147,6 +151,17 @@ DEVICE = {
     "dexmani_warp.human.dataset": None,
     "dexmani_warp.tasks.static_load": "cpu",
 }
+#: commands that take settings as dotted paths (--env): True where they build a whole task env, False where
+#: they vary the physics only (sim.*)
+ENV = {
+    "dexmani_warp.commands.train": True,
+    "dexmani_warp.benchmarks.suite": False,
+    "bench/guidance.py": False,
+    "bench/sim_profile.py": False,
+    "bench/sim_throughput.py": False,
+    "bench/contact_peaks.py": False,
+    "dexmani_warp.tasks.static_load": False,
+}
 #: commands whose device default is already resolved to cuda / cpu when parsed
 RESOLVED = {"bench/guidance.py", "bench/sim_profile.py", "bench/contact_peaks.py", "bench/guidance_signal.py"}
 RESOLVED |= {"dexmani_warp.human.dataset"}
@@ -216,10 +231,37 @@ def test_device_has_the_shared_help_and_its_default(target):
         assert "(default: cuda when available)" in action.help
 
 
+@pytest.mark.parametrize("target", sorted(ENV))
+def test_env_takes_dotted_paths_and_refuses_the_earlier_sim_flag(target, capsys):
+    p = parser_of(target)
+    action = p._option_string_actions["--env"]
+    assert action.help.startswith(ENV_HELP) and ("TaskCfg" in action.help) == ENV[target], action.help
+    req = _required(p)
+    assert p.parse_args(req).env == []
+    assert p.parse_args([*req, "--env", "sim.dt=1/120", "--env", "sim.njmax=9"]).env == [
+        "sim.dt=1/120",
+        "sim.njmax=9",
+    ]  # repeated: both kept
+    with pytest.raises(SystemExit):
+        p.parse_args([*req, "--sim", "dt=1/120", "njmax=9"])
+    err = capsys.readouterr().err
+    assert "--sim is now --env sim.FIELD=VALUE: write --env sim.dt=1/120 sim.njmax=9" in err
+    assert "--sim" not in p.format_help()
+
+
+def test_sim_fields_are_the_sim_entries_without_their_prefix():
+    assert sim_fields(["sim.dt=1/120", "sim.njmax=9"]) == ["dt=1/120", "njmax=9"]
+    with pytest.raises(ValueError, match="--env reset.joint_noise=0.3: this command takes sim.. only"):
+        sim_fields(["sim.dt=1/120", "reset.joint_noise=0.3"])
+    p = argparse.ArgumentParser()
+    add_env_overrides(p)
+    assert p.parse_args(["--env", "a=1", "b=2", "--env", "c=3"]).env == ["a=1", "b=2", "c=3"]
+
+
 def test_no_command_declares_the_common_flags_itself():
-    """--device, --num-envs and the world count's older names, --seed and --out come from dexmani_warp.cli
-    only."""
-    common = {"--device", "--num-envs", "--envs", "--worlds", "--seed", "--out"}
+    """--device, --num-envs and the world count's older names, --seed, --out and --env come from
+    dexmani_warp.cli only."""
+    common = {"--device", "--num-envs", "--envs", "--worlds", "--seed", "--out", "--env", "--sim"}
     found = []
     for folder in ("dexmani_warp", "kernels", "tasks", "train", "bench"):
         for f in sorted((ROOT / folder).rglob("*.py")):

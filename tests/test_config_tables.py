@@ -59,3 +59,52 @@ class Demo:
 
 def test_committed_config_page_is_up_to_date():
     assert GEN.main(["--check"]) == 0, "docs/config.md is stale: run python docs/gen_config_tables.py"
+
+
+def test_every_field_the_page_names_for_the_command_line_is_set_by_env():
+    """The page's "Command line: --env PATH.FIELD=VALUE" lists are what the parsers take: each field, set
+    to a value other than its default (a valid one: half or 1.5 times a number), lands in the config a run
+    builds."""
+    from dexmani_warp.tasks import task_cfg
+
+    from dexmani_warp.rl.build import BuildCfg
+
+    def others(value) -> list:
+        if value is None:  # float | None: None = derived from other fields
+            return [0.001]
+        if isinstance(value, bool):
+            return [not value]
+        if isinstance(value, int):
+            return [value + 1]
+        if isinstance(value, float):
+            return [value / 2, value * 1.5] if value else [0.5]
+        return [value]  # a string with a fixed set of choices: its default, set explicitly
+
+    def landed(task: str, path: str, field: str, value):
+        text = str(value).lower() if isinstance(value, bool) else str(value)
+        cfg = BuildCfg(task=task, method="dexmani", prior="p.pt", env=[f"{path}{field}={text}"])
+        if path in ("ppo.", "guidance."):
+            return getattr(cfg.ppo() if path == "ppo." else cfg.guidance_cfg(), field)
+        built = task_cfg(task, **cfg.env_overrides())
+        holder = {"": built, "sim.": built.sim, "obs.": built.obs, "reset.": built.reset}
+        return getattr(holder.get(path, built.reward), field)
+
+    for module, name, _ in GEN.CLASSES:
+        path = GEN.ENV_PATHS.get(name)
+        if path is None:
+            continue
+        cls = getattr(importlib.import_module(module), name)
+        task = "rotate" if name == "RotateRewardCfg" else "cap"
+        for field in GEN.env_fields(cls):
+            default = next(f for f in dataclasses.fields(cls) if f.name == field).default
+            errors = []
+            for value in others(default):
+                try:
+                    got = landed(task, path, field, value)
+                except ValueError as err:  # out of the field's range: the next value
+                    errors.append(str(err))
+                    continue
+                assert got == value or abs(got - value) < 1e-12, (path, field, got, value)
+                break
+            else:
+                raise AssertionError(f"--env {path}{field}: no value was taken ({errors})")

@@ -71,6 +71,7 @@ def test_a_run_folder_becomes_a_train_result(tmp_path):
     assert cmd.startswith("python train/run.py --task cap --hand leap --method ppo")
     assert "--protocol paper" in cmd and "--seed 1" in cmd and "--no-eval" in cmd
     assert "--resume" not in cmd and "--eval-seeds" not in cmd  # how it was reopened / a default
+    assert "--sim" not in cmd  # ARGS records the empty list of a flag train/run.py no longer has
     assert (out / "curve.csv").read_text().splitlines()[0].startswith("iteration,env_steps")
 
 

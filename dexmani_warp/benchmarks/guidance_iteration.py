@@ -113,7 +113,8 @@ def bench_iteration(args, device, env, priors: dict, out: dict, show: Progress |
             set_encoder(prior, args.encoder, device)  # also drops graphs of the previous run's buffers
         bcfg = BuildCfg(
             task=args.task, hand=args.hand, method=method, prior=None if prior is None else "frozen prior",
-            preset=args.preset, device=str(device), encode_every=every_m, sim=list(args.sim),
+            preset=args.preset, device=str(device), encode_every=every_m,
+            env=[f"sim.{s}" for s in args.sim],
         )  # fmt: skip
         log_dir = tempfile.TemporaryDirectory(prefix="bench_guidance_")
         built = build(bcfg, log_dir=log_dir.name, runner_cls=runner_cls, prior=prior, env=env)

@@ -56,15 +56,9 @@ def load_policy(cfg, ckpt: dict, env, device: str):
     checkpoint's method wrapper around ``env`` (``rl.build.build``: frame history, z, m_t, its guidance
     bias) and its base + residual actor; the probe then steps the wrapper when the policy acts."""
     from dexmani_warp.rl.build import build
-    from dexmani_warp.rl.runner import DexOnPolicyRunner
 
-    if cfg.method == "ppo":
-        runner_cfg = cfg.ppo().to_runner_cfg(run_name="probe")
-        runner = DexOnPolicyRunner(env, runner_cfg, log_dir=None, device=device)
-        acting = env
-    else:
-        built = build(cfg, env=env)  # the checkpoint's own prior and guidance settings
-        runner, acting = built.runner, built.train_env
+    built = build(cfg, env=env)  # DexMani: the checkpoint's own prior and guidance settings
+    runner, acting = built.runner, built.train_env  # PPO: the task env itself
     runner.alg.load(ckpt, {"actor": True}, True)
     return runner.get_inference_policy(device=device), acting
 
@@ -115,15 +109,20 @@ def probe(args) -> tuple[dict, dict]:
     from dataclasses import replace
 
     from dexmani_warp.prior.frozen import load_frozen_prior
-    from dexmani_warp.rl.guidance import Guidance, GuidanceConfig, GuidanceContext
-    from dexmani_warp.rl.methods import MethodConfig, build_method
+    from dexmani_warp.rl.build import BuildCfg, wrap_for_method
+    from dexmani_warp.rl.guidance import Guidance, GuidanceContext
     from dexmani_warp.tasks import make_env
     from dexmani_warp.tasks.cfg import ObsCfg, task_overrides
 
     device = args.device
-    base = GuidanceConfig(seed=args.seed)
-    C, G = base.num_candidates + 1, args.groups + 1  # + the check group
     cfg, ckpt = resolve_source(args)
+    # the scoring wrapper (camera, frame history, encoder: the z of every probed state) and the guidance
+    # settings the scores use: DexMani with the energy guidance on the probe's env, as train/run.py builds it
+    # (BuildCfg's defaults; the guidance of the checkpoint's own policy, if any, is load_policy's)
+    scoring = BuildCfg(task=args.task, hand=args.hand, method="dexmani", prior=args.prior, device=device,
+                       seed=args.seed, compile_encoder=False)  # fmt: skip
+    base = scoring.guidance_cfg()
+    C, G = base.num_candidates + 1, args.groups + 1  # + the check group
     kw = cfg.env_overrides() if cfg is not None else task_overrides([], args.protocol)
     kw["obs"] = ObsCfg(**{**vars(kw.get("obs", ObsCfg())), "tactile_model": args.tactile_model})
     from dexmani_warp.objects.loader import load_manifest
@@ -133,7 +132,7 @@ def probe(args) -> tuple[dict, dict]:
     N = -(-G // n_obj) * C * n_obj  # whole groups of C worlds per object
     env = make_env(args.task, args.hand, N, device, seed=args.seed, **kw)
     prior = load_frozen_prior(args.prior, expect_variant="dexmani", device=device)
-    wenv, runner_cfg = build_method("dexmani", env, prior, MethodConfig(guidance=base))
+    wenv, runner_cfg = wrap_for_method(scoring, env, prior)
     kin, to_target = runner_cfg["actor"]["guidance"].kinematics, env.action_to_target
 
     def guidance(mode: str, displacement: str) -> Guidance:

@@ -123,7 +123,7 @@ def trace(env, act, device, path: str, steps: int = 3) -> dict:
     many small kernels shows as a gap between busy and wall).
 
     Kernels inside a conditional graph node (MuJoCo-Warp's solver loop) may not all appear in the trace; the
-    gap before the loop body is their time. ``--sim solver_loop=unrolled`` makes every solver pass a plain
+    gap before the loop body is their time. ``--env sim.solver_loop=unrolled`` makes every solver pass a plain
     graph node, so all of them appear.
     """
     from torch.profiler import ProfilerActivity, profile

@@ -25,7 +25,7 @@ def measure(
     from dexmani_warp.tasks import make_env
     from dexmani_warp.tasks.cfg import task_overrides
 
-    kw = task_overrides((), protocol, sim=list(sim))  # the protocol's sim.* settings, then --sim
+    kw = task_overrides([f"sim.{s}" for s in sim], protocol)  # the protocol's settings, then these
     t0 = time.perf_counter()
     env = make_env(task, hand, n, device, **kw)
     build = time.perf_counter() - t0

@@ -9,7 +9,7 @@
     python bench/suite.py signal                # the guidance's signal on LEAP + cap, rotate, faucet
     python bench/suite.py signal --checkpoint runs/cap_leap_ppo/checkpoint.pt --prior runs/prior/frozen.pt
     python bench/suite.py all --out results/2026-12-20_h100_all
-    python bench/suite.py throughput --sim njmax=200 tolerance=1e-6      # the same steps on other settings
+    python bench/suite.py throughput --env sim.njmax=200 sim.tolerance=1e-6   # the steps on other settings
     python bench/suite.py throughput --device cpu --tiny                 # a CPU smoke run (seconds)
 
 Needs only the project installed (editable) and this checkout (the steps run bench/*.py and train/run.py from
@@ -37,7 +37,7 @@ from pathlib import Path
 from dexmani_warp import results as R
 from dexmani_warp.benchmarks.record import ROOT
 from dexmani_warp.benchmarks.suite_steps import PRESETS, Step, steps_of
-from dexmani_warp.cli import add_device, add_out
+from dexmani_warp.cli import SIM_PATHS, add_device, add_env_overrides, add_out, sim_fields
 
 LOG_LIMIT = 64_000  # bytes of a step's log kept beside its result.json (the tail, when longer)
 # Warp's start-up block and per-module load lines: thousands of lines that say nothing about the figures
@@ -150,9 +150,7 @@ def main(argv=None) -> int:
     p.add_argument(
         "--tiny", action="store_true", help="smoke-test sizes (a few worlds and steps), e.g. on a CPU"
     )
-    p.add_argument(
-        "--sim", nargs="*", default=[], metavar="FIELD=VALUE", help="SimCfg overrides for every step"
-    )
+    add_env_overrides(p, f"{SIM_PATHS}, for every step", "sim.njmax=200")
     p.add_argument("--force", action="store_true", help="rerun steps whose result.json exists")
     p.add_argument(
         "--only", nargs="*", default=None, metavar="STEP", help="run only these steps of the preset"
@@ -181,12 +179,13 @@ def main(argv=None) -> int:
     sig.add_argument("--gap", type=int, default=10, help="policy control steps between a probe's rounds")
     sig.add_argument("--probe-minutes", type=float, default=None, help="a probe starts no round after this")
     a = p.parse_args(argv)
+    a.sim = sim_fields(a.env)
     import torch
 
     a.device = a.device or ("cuda" if torch.cuda.is_available() else "cpu")
     if a.device.startswith("cuda") and not torch.cuda.is_available():
         p.error(f"--device {a.device}: torch sees no CUDA device (use --device cpu --tiny for a smoke run)")
-    R.sim_resolved(a.sim)  # a bad --sim stops here, naming the field, before any step runs
+    R.sim_resolved(a.sim)  # a bad --env entry stops here, naming the field, before any step runs
     for opt in ("checkpoint", "prior"):
         if getattr(a, opt) and not Path(getattr(a, opt)).is_file():
             p.error(f"--{opt} {getattr(a, opt)}: no such file")

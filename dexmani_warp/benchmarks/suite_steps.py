@@ -272,5 +272,5 @@ def steps_of(preset: str, a) -> list[Step]:
     if preset not in STEPS:
         raise ValueError(f"preset: expected one of {PRESETS} or all, got {preset!r}")
     a.dev = ["--device", a.device]
-    a.simargs = ["--sim", *a.sim] if a.sim else []
+    a.simargs = ["--env", *(f"sim.{s}" for s in a.sim)] if a.sim else []
     return STEPS[preset](a)

@@ -8,7 +8,7 @@
     torchrun --nproc_per_node=G train/run.py ...                            # G processes, --num-envs each
 
 Flow (``main``): parse args -> plan (method, prior, preset, folder) -> preflight (output folder, resume
-checkpoint, --sim, hand, object manifests and USD files of every split the run loads, frozen prior; each
+checkpoint, --env, hand, object manifests and USD files of every split the run loads, frozen prior; each
 failure one line) -> claim the run folder -> build env, method wrapper and runner
 (``dexmani_warp.rl.build``) -> learn in chunks (the curve after each, a checkpoint every --save-every)
 -> evaluate the checkpoint on the seen and unseen objects by the evaluation protocol

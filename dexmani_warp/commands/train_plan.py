@@ -13,7 +13,15 @@ import io
 import os
 from dataclasses import dataclass
 
-from dexmani_warp.cli import add_debug_flag, add_device, add_num_envs, add_out, add_seed, add_verbose_flag
+from dexmani_warp.cli import (
+    add_debug_flag,
+    add_device,
+    add_env_overrides,
+    add_num_envs,
+    add_out,
+    add_seed,
+    add_verbose_flag,
+)
 from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.evaluation import QUICK, EvalConfig
 from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
@@ -142,14 +150,8 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
         help="experiment protocol (tasks.cfg.PROTOCOLS): default | paper (no privileged critic, action noise "
         "0.05, reset joint noise 0.3 rad; docs/experiments.md); also used by the evaluation envs",
     )
-    p.add_argument(
-        "--env",
-        nargs="*",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="task overrides after the protocol (TaskCfg fields, reset.*, obs.*), e.g. --env "
-        "privileged_critic=false reset.joint_noise=0.3 obs.tactile_model=literal",
-    )
+    # after the protocol; also the evaluation envs' (docs/config.md lists every path)
+    add_env_overrides(p, example="sim.collide_every=2 reset.joint_noise=0.3 obs.tactile_model=literal")
     add_seed(p, 0, "of rank 0; torchrun rank r uses seed + r")
     p.add_argument(
         "--encode-every",
@@ -171,14 +173,6 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
         action="store_true",
         help="after training, record <out>/rollout.mp4: 4 worlds of the seen split, one episode "
         "(train/record.py)",
-    )
-    p.add_argument(
-        "--sim",
-        nargs="*",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="physics overrides (tasks.cfg.SimCfg fields), e.g. --sim collide_every=2 dt=1/120; "
-        "also used by the evaluation envs",
     )
     add_verbose_flag(p)
     add_debug_flag(p)
@@ -242,7 +236,6 @@ RECORDED = (
     ("prior", "--prior"),
     ("protocol", "--protocol"),
     ("env", "--env"),
-    ("sim", "--sim"),
     ("num_envs", "--num-envs"),
     ("seed", "--seed"),
     ("preset", "--preset"),
@@ -368,7 +361,6 @@ def plan_run(args: argparse.Namespace, dist: DistInfo, given: set[str] | frozens
         encode_every=args.encode_every,
         compile_encoder=compiled,
         objects_root=args.objects_root,
-        sim=list(args.sim),
         episode_length=args.episode_length,
         protocol=args.protocol,
         env=list(args.env),
@@ -411,7 +403,7 @@ def _plan_resume(args, dist, given, device: str, iterations: int, compiled: bool
 
 def preflight(plan: RunPlan):
     """The cheap checks, before any env is built; each failure is one SystemExit line naming the flag and the
-    file or value: --iterations, --checkpoint-shard-mib, --sim, the output folder (refused if it holds a run
+    file or value: --iterations, --checkpoint-shard-mib, --env, the output folder (refused if it holds a run
     and neither --resume nor --overwrite is given; writable; with --resume the checkpoint was read in
     ``plan_run``), the hand and the object manifests and USD files of every split the run loads, the frozen
     prior (returned, loaded).
@@ -428,7 +420,7 @@ def preflight(plan: RunPlan):
         except OutputError as err:
             raise SystemExit(f"[run] {err}") from None
     try:
-        cfg.env_overrides()  # parses --sim
+        cfg.env_overrides()  # parses the --env entries
         if method_spec(cfg.method).guided:
             cfg.guidance_cfg()  # parses the guidance.* entries
     except ValueError as err:

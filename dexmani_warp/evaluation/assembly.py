@@ -14,7 +14,7 @@ class TrainingAssembly:
     """Rebuilds what train/run.py built for a checkpoint: method, prior, task settings, wrapper, runner.
 
     Everything comes from the checkpoint's recorded ``BuildCfg`` (``dexmani_warp.rl.build``): the same task
-    env settings (protocol, ``--env``, ``--sim``, objects root, episode length) as training, so the policy
+    env settings (protocol, ``--env``, objects root, episode length) as training, so the policy
     is evaluated on the env it was trained for.
 
     Args:

@@ -1,8 +1,9 @@
 """One assembly of task env -> method wrapper -> rsl_rl runner, for training, evaluation and export.
 
 :class:`BuildCfg` is everything that decides the networks and the env a policy sees (task, hand, method,
-guidance, prior, PPO preset and its overrides, physics overrides). ``train/run.py`` stores it in every
-checkpoint (``infos["build"]``), so evaluation and export rebuild the same thing from the checkpoint alone::
+guidance, prior, PPO preset and its overrides, the protocol and the ``--env`` settings). ``train/run.py``
+stores it in every checkpoint (``infos["build"]``), so evaluation and export rebuild the same thing from the
+checkpoint alone::
 
     cfg = BuildCfg(task="cap", hand="leap", method="dexmani", prior="p.pt", preset="cpu", device="cpu")
     built = build(cfg)                           # env, train_env (what the runner steps), runner
@@ -38,14 +39,15 @@ class BuildCfg:
     encode_every: int = 1  # control steps between frozen-encoder passes
     compile_encoder: bool = False  # torch.compile the frozen encoder (CUDA)
     objects_root: str = ""  # objects folder ("" = assets_usd/objects)
-    sim: list[str] = field(default_factory=list)  # SimCfg overrides as FIELD=VALUE strings
     episode_length: int | None = None  # control steps per episode (None = the task's)
     protocol: str = "default"  # tasks.cfg.PROTOCOLS: the experiment's task settings, the same for all methods
     # the protocol's settings as they were when the run started (FIELD: value); a checkpoint rebuilds its
     # env from these, so a later change of PROTOCOLS never changes what an existing run was trained on.
     # None = read PROTOCOLS[protocol] now (filled in on construction)
     protocol_settings: dict | None = None
-    env: list[str] = field(default_factory=list)  # TaskCfg / reset.* / obs.* overrides after the protocol
+    # --env entries after the protocol: dotted paths PATH=VALUE into TaskCfg, sim.*, reset.*, obs.*,
+    # reward.*, ppo.*, guidance.* (tasks.cfg.task_overrides, rl.ppo.ppo_overrides, rl.guidance)
+    env: list[str] = field(default_factory=list)
     run_name: str = ""
 
     def __post_init__(self) -> None:
@@ -85,16 +87,14 @@ class BuildCfg:
         return self.num_envs or self.ppo().num_envs
 
     def env_overrides(self) -> dict:
-        """TaskCfg overrides shared by the training and evaluation envs (a bad --sim string raises here)."""
+        """TaskCfg overrides shared by the training and evaluation envs (a bad --env entry raises here)."""
         from dexmani_warp.tasks.cfg import task_overrides
 
         kw: dict = {"objects_root": self.objects_root}
         if self.episode_length:
             kw["episode_length"] = self.episode_length
-        # the protocol's sim.* settings, then --sim (SimCfg), then --env entries
-        kw.update(
-            task_overrides(list(self.env), self.protocol, settings=self.protocol_settings, sim=self.sim)
-        )
+        # the protocol's settings, then the --env entries
+        kw.update(task_overrides(list(self.env), self.protocol, settings=self.protocol_settings))
         return kw
 
     def to_dict(self) -> dict:
@@ -102,8 +102,15 @@ class BuildCfg:
 
     @staticmethod
     def from_dict(d: dict, **changes) -> BuildCfg:
+        """The BuildCfg of ``to_dict``'s dict, ``changes`` applied. A checkpoint that recorded physics
+        overrides apart (``sim``: FIELD=VALUE strings, applied after its ``env`` entries) gets them as
+        ``sim.*`` entries at the end of ``env``: the same settings in the same order."""
+        d = {**d, **changes}
+        legacy = list(d.pop("sim", None) or [])
+        if legacy:
+            d["env"] = [*(d.get("env") or []), *(f"sim.{s}" for s in legacy)]
         names = {f.name for f in dataclasses.fields(BuildCfg)}
-        return BuildCfg(**{k: v for k, v in {**d, **changes}.items() if k in names})
+        return BuildCfg(**{k: v for k, v in d.items() if k in names})
 
 
 def checkpoint_build_cfg(path, infos: dict | None, **changes) -> BuildCfg:

@@ -143,6 +143,8 @@ def ppo_overrides(
         grp, _, name = key.rpartition(".")
         if grp != "ppo":
             continue
+        if name == "num_envs":
+            raise ValueError(f"--env {key}={text}: the world count is --num-envs")
         if name == "preset":
             if text not in PRESETS:
                 raise ValueError(f"--env {key}={text}: expected one of {sorted(PRESETS)}")
@@ -150,6 +152,7 @@ def ppo_overrides(
         elif types.get(name) in ("bool", "int", "float", "str"):
             out[name] = parse_field(f"--env {key}", text, types[name])
         else:
-            allowed = ["preset"] + [k for k, t in types.items() if t in ("bool", "int", "float", "str")]
+            scalar = [k for k, t in types.items() if t in ("bool", "int", "float", "str") and k != "num_envs"]
+            allowed = ["preset", *scalar]
             raise ValueError(f"--env {key}={text}: unknown PPO setting (ppo.*: {allowed})")
     return preset, out

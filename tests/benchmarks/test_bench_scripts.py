@@ -20,7 +20,7 @@ def _load(name: str):
 
 def test_sim_profile_reports_every_part(capsys):
     _load("sim_profile").main(
-        ["--device", "cpu", "--num-envs", "2", "--steps", "1", "--sim", "contact_gap=0.01"]
+        ["--device", "cpu", "--num-envs", "2", "--steps", "1", "--env", "sim.contact_gap=0.01"]
     )
     out = capsys.readouterr().out
     assert "contact_gap=0.01" in out and "broad-phase pairs to the narrow phase" in out
@@ -30,7 +30,7 @@ def test_sim_profile_reports_every_part(capsys):
 
 def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
     mod = _load("sim_throughput")
-    mod.main(["--quick", "--steps", "1", "--sim", "iterations=20", "--out", str(tmp_path / "rows.json")])
+    mod.main(["--quick", "--steps", "1", "--env", "sim.iterations=20", "--out", str(tmp_path / "rows.json")])
     out = capsys.readouterr().out
     assert "| leap | cap | 2 |" in out and "iterations=20" in out
     (row,) = json.loads((tmp_path / "rows.json").read_text())
@@ -39,17 +39,20 @@ def test_sim_throughput_row_and_bad_override(capsys, tmp_path):
     assert 0 <= row["rows_peak"] <= 180 and 0 <= row["contacts_peak"] <= 32  # the default buffers
     # a buffer of 2 rows overflows as soon as a finger touches: counted over warm-up, timed and physics loops;
     # one contact slot per world, as soon as two contacts are found
-    args = ["--quick", "--steps", "2", "--sim", "njmax=2", "nconmax=1", "--out", str(tmp_path / "tight.json")]
+    tight_json = str(tmp_path / "tight.json")
+    args = ["--quick", "--steps", "2", "--env", "sim.njmax=2", "sim.nconmax=1", "--out", tight_json]
     mod.main(args)
     (tight,) = json.loads((tmp_path / "tight.json").read_text())
     assert tight["row_overflow"] > 0 and tight["contact_overflow"] > 0 and tight["contacts_peak"] > 1
     with pytest.raises(ValueError, match="SimCfg.njmax"):
-        mod.main(["--quick", "--steps", "1", "--sim", "njmax=lots"])
+        mod.main(["--quick", "--steps", "1", "--env", "sim.njmax=lots"])
+    with pytest.raises(ValueError, match="takes sim.. only"):  # a physics benchmark varies nothing else
+        mod.main(["--quick", "--steps", "1", "--env", "action_noise=0"])
 
 
 def test_sim_throughput_variants_one_row_each(capsys, tmp_path):
     out_json = tmp_path / "rows.json"
-    args = ["--quick", "--steps", "1", "--sim", "iterations=8", "--out", str(out_json)]
+    args = ["--quick", "--steps", "1", "--env", "sim.iterations=8", "--out", str(out_json)]
     _load("sim_throughput").main([*args, "--variants", "", "tolerance=1e-6,collide_every=2"])
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| leap | cap | 2 |")]
     assert len(rows) == 2 and rows[1].endswith("| iterations=8 tolerance=1e-6 collide_every=2 |")
@@ -78,7 +81,7 @@ def test_guidance_bench_vision_and_iteration_parts(capsys, tmp_path):
     out_json = tmp_path / "vision.json"
     _load("guidance").main(
         ["--device", "cpu", "--num-envs", "4", "--steps", "1", "--vision-envs", "2", "--iterations", "1"]
-        + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--sim", "collide_every=2"]
+        + ["--iter-envs", "2", "--encode-every", "2", "--preset", "cpu", "--env", "sim.collide_every=2"]
         + ["--sensor", "--render-orders", "view", "--nan-check", "--json", str(out_json)]
         + ["--result", str(tmp_path / "g")]
     )
@@ -147,13 +150,13 @@ def test_cap_grip_rows_per_contact_model(capsys):
 def test_contact_peaks_reports_contacts_and_rows_against_the_buffers(capsys):
     mod = _load("contact_peaks")
     args = ["--device", "cpu", "--num-envs", "2", "--steps", "4", "--hands", "leap", "--tasks", "cap"]
-    mod.main([*args, "--sim", "njmax=150"])
+    mod.main([*args, "--env", "sim.njmax=150"])
     out = capsys.readouterr().out
     assert "max (njmax 150)" in out and "max (nconmax 32)" in out
     row = next(r for r in out.splitlines() if r.startswith("| leap | cap |"))
     c_mean, c_p99, c_max, r_mean, r_p99, r_max, over = (float(x) for x in row.split("|")[3:10])
     assert 0 <= c_mean <= c_p99 <= c_max and 0 < r_mean <= r_p99 <= r_max <= 150 and over == 0
-    mod.main([*args, "--sim", "njmax=2", "--actions", "ppo0"])  # a 2-row buffer: every touch is past it
+    mod.main([*args, "--env", "sim.njmax=2", "--actions", "ppo0"])  # a 2-row buffer: every touch is past it
     row = next(r for r in capsys.readouterr().out.splitlines() if r.startswith("| leap | cap |"))
     assert float(row.split("|")[9]) > 0
     from dexmani_warp.tasks import SimCfg

@@ -88,7 +88,7 @@ def test_report_shows_the_latest_figure_per_setting_with_its_history(record):
     assert "210,000 / 209,000" in today and "2026-02-01" in today  # the repeats of the newest run
     assert "150,000 ([2026-01-01, h100](../results/2026-01-01_h100_old/))" in today  # its history
     assert "[2026-02-01_h100_new](../results/2026-02-01_h100_new/)" in today
-    other = next(ln for ln in page.splitlines() if "`njmax=300`" in ln)
+    other = next(ln for ln in page.splitlines() if "`sim.njmax=300`" in ln)
     assert "250,000" in other and "150,000" not in other  # another setting, its own row
     trained = next(ln for ln in page.splitlines() if ln.startswith("| ppo |"))
     assert trained.startswith("| ppo | 8,192 | default |")  # envs, protocol
@@ -137,7 +137,7 @@ def test_sim_diff_names_what_differs_from_the_defaults():
     base = R.sim_defaults()
     assert R.sim_diff(base, base) == []
     got = R.sim_diff(R.sim_resolved(["njmax=200", "dt=1/120", "box_hulls=false"]), base)
-    assert got == ["dt=1/120", "njmax=200", "box_hulls=false"]  # SimCfg field order, --sim spelling
+    assert got == ["dt=1/120", "njmax=200", "box_hulls=false"]  # SimCfg field order, FIELD=VALUE
     assert R.gpu_slug("NVIDIA H100 80GB HBM3") == "h100" and R.gpu_slug("NVIDIA H200") == "h200"
     assert R.gpu_slug("NVIDIA GeForce RTX 4090") == "rtx4090" and R.gpu_slug("CPU (x86_64)") == "cpu"
 

@@ -45,7 +45,8 @@ def test_throughput_smoke_run_writes_a_result_and_resumes(tmp_path, capsys):
 
 def test_bad_input_stops_before_any_step(tmp_path):
     with pytest.raises(ValueError, match="SimCfg.njmax"):
-        SUITE.main(["throughput", "--device", "cpu", "--tiny", "--out", str(tmp_path), "--sim", "njmax=lots"])
+        bad = ["--env", "sim.njmax=1.5"]
+        SUITE.main(["throughput", "--device", "cpu", "--tiny", "--out", str(tmp_path), *bad])
     with pytest.raises(SystemExit):
         SUITE.main(["grid", "--device", "cpu", "--tiny", "--out", str(tmp_path), "--only", "leap_nothing"])
     assert not any(tmp_path.iterdir())

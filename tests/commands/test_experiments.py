@@ -75,11 +75,11 @@ def test_print_lists_the_expected_commands(exp, tmp_path, capsys):
     assert rec["iterations"] == 63 and rec["env_steps"] == 63 * 16 and rec["budget"] == 1000
     # the default protocol is passed through; --extra goes to every run.py command; --parallel leaves it
     argv = ["table1", *SMALL, "--results", str(tmp_path / "r2"), "--priors", str(pri), "--print"]
-    assert exp.main([*argv, "--extra", "--sim collide_every=2", "--only", "faucet_leap_vta-e_s0"]) == 0
+    assert exp.main([*argv, "--extra", "--env sim.collide_every=2", "--only", "faucet_leap_vta-e_s0"]) == 0
     (line,) = capsys.readouterr().out.splitlines()
     assert (
         "--method vta-e --guidance energy" in line
-        and "--protocol paper --device cpu --sim collide_every=2 &&" in line
+        and "--protocol paper --device cpu --env sim.collide_every=2 &&" in line
     )
     assert "--preset paper" in line  # the paper protocol fixes its PPO preset, and the budget counts in it
     # a missing prior blocks its runs (listed with the command that makes it), others still print

@@ -52,11 +52,11 @@ def test_train_resume_evaluate(tmp_path, capsys):
     out = str(tmp_path / "run")
     base = ["--task", "cap", "--hand", "leap", "--method", "ppo", *TINY, "--out", out, "--seed", "1"]
     with pytest.raises(SystemExit, match="SimCfg.collide_every"):
-        run.main(base + ["--iterations", "1", "--sim", "collide_every=0"])
+        run.main(base + ["--iterations", "1", "--env", "sim.collide_every=0"])
     capsys.readouterr()
     shard = ["--checkpoint-shard-mib", "0.1"]  # the tensors in files of at most 100 KiB beside checkpoint.pt
     chunks = ["--save-every", "2", "--curve-every", "1"]  # one checkpoint, a curve row per iteration
-    argv = base + ["--iterations", "2", "--no-eval", "--sim", "collide_every=2", *shard, *chunks]
+    argv = base + ["--iterations", "2", "--no-eval", "--env", "sim.collide_every=2", *shard, *chunks]
     assert run.main(argv) == 0
     # two chunks: one TensorBoard file; rsl_rl's printout counts the run's iterations and steps (as the bar)
     printed = capsys.readouterr().out
@@ -91,9 +91,9 @@ def test_train_resume_evaluate(tmp_path, capsys):
     assert "Learning iteration 2/3" in printed and "Total steps: 48" in printed  # continued, not restarted
     assert not shard_files(os.path.join(out, "checkpoint.pt"))  # saved as one file: the old shards are gone
     build = torch.load(os.path.join(out, "checkpoint.pt"), weights_only=False)["infos"]["build"]
-    assert (build["task"], build["sim"], build["seed"], build["episode_length"]) == (
+    assert (build["task"], build["env"], build["seed"], build["episode_length"]) == (
         "cap",
-        ["collide_every=2"],
+        ["sim.collide_every=2"],
         1,
         6,
     )
@@ -132,10 +132,9 @@ def _recorded_run(tmp_path) -> tuple[pathlib.Path, dict]:
         seed=3,
         encode_every=2,
         objects_root=str(objects),
-        sim=["collide_every=2"],
         episode_length=7,
         protocol="paper",
-        env=["reset.joint_noise=0.1"],
+        env=["reset.joint_noise=0.1", "sim.collide_every=2"],
         run_name="rotate_leap_dexmani-zero",
     )
     out = tmp_path / "run"
@@ -153,7 +152,6 @@ DISAGREE = {  # a value of each recorded setting's flag that differs from _recor
     "--prior": "other.pt",
     "--protocol": "default",
     "--env": "reset.joint_noise=0.2",
-    "--sim": "collide_every=1",
     "--num-envs": "8",
     "--seed": "4",
     "--preset": "throughput",
@@ -181,11 +179,11 @@ def test_resume_takes_every_setting_from_the_checkpoint(tmp_path):
     for key in ("device", "compile_encoder"):
         got.pop(key), rec.pop(key)
     assert got == rec and p.tag == "dexmani-zero"
-    assert (p.args.task, p.args.hand, p.args.num_envs, p.args.sim) == (
+    assert (p.args.task, p.args.hand, p.args.num_envs, p.args.env) == (
         "rotate",
         "leap",
         4,
-        ["collide_every=2"],
+        ["reset.joint_noise=0.1", "sim.collide_every=2"],
     )
     for flag, value in DISAGREE.items():
         with pytest.raises(SystemExit) as e:
@@ -200,12 +198,14 @@ def test_resume_takes_every_setting_from_the_checkpoint(tmp_path):
         "rotate",
         "--num-envs",
         "4",
-        "--sim",
-        "collide_every=2",
+        "--env",
+        "reset.joint_noise=0.1",
+        "--env",
+        "sim.collide_every=2",
         "--objects-root",
         rec["objects_root"],
     ]
-    assert plan(*agree).cfg.to_dict()["sim"] == ["collide_every=2"]
+    assert plan(*agree).cfg.to_dict()["env"] == ["reset.joint_noise=0.1", "sim.collide_every=2"]
     # a method without guidance: --guidance is refused as such
     torch.save(
         {"actor_state_dict": {}, "infos": {"build": BuildCfg(task="cap", method="ppo").to_dict()}},

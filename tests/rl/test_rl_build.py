@@ -15,18 +15,31 @@ def test_every_registered_method_is_a_build_method():
 
 def test_round_trip_and_preset_overrides():
     cfg = BuildCfg(task="faucet", hand="xhand", method="dexmani", prior="p.pt", preset="cpu",
-                   ppo_overrides={"actor_hidden": [32, 32]}, sim=["dt=1/120"], num_envs=3)  # fmt: skip
+                   ppo_overrides={"actor_hidden": [32, 32]}, env=["sim.dt=1/120"], num_envs=3)  # fmt: skip
     back = BuildCfg.from_dict(cfg.to_dict(), device="cuda")
     assert back == BuildCfg(**{**cfg.to_dict(), "device": "cuda"})
     assert back.ppo().actor_hidden == [32, 32] and back.envs == 3
     assert BuildCfg(preset="paper").envs == 200  # the preset's env count when num_envs is None
 
 
+def test_physics_overrides_recorded_apart_become_sim_entries_after_env():
+    """A checkpoint that recorded ``sim`` (FIELD=VALUE, applied after its env entries) rebuilds the same
+    SimCfg: the strings join ``env`` as sim.* entries, last, so they still win."""
+    old = {**BuildCfg(protocol="paper").to_dict(), "env": ["sim.dt=1/120", "action_noise=0"]}
+    cfg = BuildCfg.from_dict({**old, "sim": ["dt=1/480", "njmax=150"]})
+    assert cfg.env == ["sim.dt=1/120", "action_noise=0", "sim.dt=1/480", "sim.njmax=150"]
+    kw = cfg.env_overrides()
+    assert kw["sim"].dt == pytest.approx(1 / 480) and kw["sim"].njmax == 150 and kw["action_noise"] == 0
+    assert kw["sim"].control_hz == 60.0  # the protocol's sim.* entry stays
+    assert "sim" not in cfg.to_dict() and BuildCfg.from_dict(cfg.to_dict()) == cfg
+
+
 def test_older_checkpoints_and_refusals():
-    args = dict(task="cap", hand="leap", preset=None, device="cpu", num_envs=2, sim=[], objects_root="",
-                episode_length=None, seed=1, encode_every=1, prior=None)  # fmt: skip
+    args = dict(task="cap", hand="leap", preset=None, device="cpu", num_envs=2, sim=["iterations=9"],
+                objects_root="", episode_length=None, seed=1, encode_every=1, prior=None)  # fmt: skip
     cfg = checkpoint_build_cfg("c.pt", {"args": args, "method": "ppo"})
     assert (cfg.method, cfg.preset, cfg.num_envs, cfg.seed) == ("ppo", "cpu", 2, 1)
+    assert cfg.env == ["sim.iterations=9"]
     with pytest.raises(ValueError, match="c.pt: the checkpoint does not record its PPO preset"):
         checkpoint_build_cfg("c.pt", {"args": {**args, "device": None}, "method": "ppo"})
     with pytest.raises(ValueError, match="c.pt: no training configuration"):

@@ -64,7 +64,7 @@ def test_sim_overrides_from_the_command_line():
         (["collide_every=0"], "SimCfg.collide_every"),
         (["solver_loop=while"], "SimCfg.solver_loop"),
         (["tolerance=0"], "SimCfg.tolerance"),
-        (["dt"], "field=value"),
+        (["dt"], "FIELD=VALUE"),
     ]:
         with pytest.raises(ValueError, match=msg):
             sim_cfg_from_strings(bad)
@@ -107,7 +107,8 @@ def test_protocols_and_task_overrides():
     assert kw["reset"].joint_noise == 0.1 and kw["obs"].tactile_model == "literal" and kw["privileged_critic"]
     assert set(PROTOCOLS) >= {"default", "paper"}
     for bad, msg in ((["nope=1"], "unknown field"), (["action_noise=x"], "not a valid float"),
-                     (["seed=3"], "its own command-line option"), (["reset.joint_noise"], "field=value")):
+                     (["seed=3"], "set by the command itself"), (["split=unseen"], "set by the command"),
+                     (["episode_length=9"], "set by the command"), (["reset.joint_noise"], "field=value")):
         with pytest.raises(ValueError, match=msg):
             task_overrides(bad)
     with pytest.raises(ValueError, match="--protocol"):

@@ -36,8 +36,8 @@ def test_control_rate_is_vtdexmanips_60_hz():
     env = paper_env()
     assert env.cfg.sim.control_hz == 60.0 and env._substeps == 4  # 1/240 s physics, 1/60 s per action
     assert task_overrides(["sim.control_hz=20"], "paper")["sim"].substeps == 12  # --env sim.* overrides
-    # --sim strings go over the protocol's sim.* entries
-    assert task_overrides([], "paper", sim=["iterations=7"])["sim"].control_hz == 60.0
+    # one sim.* entry keeps the protocol's others
+    assert task_overrides(["sim.iterations=7"], "paper")["sim"].control_hz == 60.0
 
 
 def test_hand_starts_flat_above_the_cap_and_action_0_does_not_grasp():

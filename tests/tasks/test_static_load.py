@@ -15,7 +15,7 @@ def test_static_load_command_takes_settle_sim_and_armature(capsys):
     from dexmani_warp.tasks.static_load import main
 
     args = ["--hand", "leap", "--masses", "0.05", "--settle", "0.3", "--armature", "0.002"]
-    main([*args, "--sim", "iterations=10", "njmax=64"])
+    main([*args, "--env", "sim.iterations=10", "sim.njmax=64"])
     out = capsys.readouterr().out
     assert "settle=0.3 s" in out and "iterations=10" in out and "armature=0.002" in out
     row = out.strip().splitlines()[-1].split()
