@@ -33,7 +33,7 @@ OUT_HELP = "output:"
 #: the start of every ``--env`` help text
 ENV_HELP = "settings as dotted paths PATH=VALUE"
 #: what ``--env`` takes where a command builds a whole task env (tasks/cfg.py ``task_overrides``)
-ENV_PATHS = (
+ALL_PATHS = (
     "TaskCfg fields, sim.* (SimCfg), reset.*, obs.*, reward.* (the task's reward config), ppo.* (PPOCfg), "
     "guidance.* (GuidanceConfig); later entries win"
 )
@@ -110,8 +110,8 @@ def add_out(
 
 
 class _RenamedToEnv(argparse.Action):
-    """``--sim FIELD=VALUE``, the earlier spelling of ``--env sim.FIELD=VALUE``: an error that names the
-    new spelling of exactly what was typed."""
+    """``--sim FIELD=VALUE`` (a flag CHANGELOG.md lists as renamed): an error that spells what was typed as
+    ``--env sim.FIELD=VALUE``."""
 
     def __call__(self, parser, namespace, values, option_string=None):
         typed = " ".join(SIM_PREFIX + v for v in values) or "sim.FIELD=VALUE"
@@ -119,7 +119,7 @@ class _RenamedToEnv(argparse.Action):
 
 
 def add_env_overrides(
-    parser: argparse.ArgumentParser, paths: str = ENV_PATHS, example: str = "sim.dt=1/120"
+    parser: argparse.ArgumentParser, paths: str = ALL_PATHS, example: str = "sim.dt=1/120"
 ) -> None:
     """Declare ``--env PATH=VALUE ...`` (dest ``env``, a list of strings): the command's settings as dotted
     paths into the config dataclasses. ``paths`` says which paths the command takes (``SIM_PATHS`` for a
