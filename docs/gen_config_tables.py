@@ -194,7 +194,8 @@ def env_fields(cls) -> list[str]:
     from dexmani_warp.tasks.cfg import COMMAND_FIELDS
 
     own = {"TaskCfg": COMMAND_FIELDS, "PPOCfg": ("num_envs",)}.get(cls.__name__, ())
-    return [f.name for f in dataclasses.fields(cls) if f.type in SCALARS and f.name not in own]
+    kinds = (*SCALARS, "list[int]") if cls.__name__ == "PPOCfg" else SCALARS  # rl.ppo.ENV_TYPES
+    return [f.name for f in dataclasses.fields(cls) if f.type in kinds and f.name not in own]
 
 
 def env_line(cls) -> list[str]:
@@ -221,7 +222,8 @@ def page() -> str:
         "Every setting a run can change is one vocabulary: `--env PATH=VALUE`, a dotted path into these "
         "classes (`privileged_critic=false`, `sim.dt=1/120`, `reset.joint_noise=0.3`, `reward.w_vel=2`, "
         "`ppo.gamma=0.96`, `guidance.min_gap=0.14`), applied over the protocol's settings, later entries "
-        "winning; `1/120`-style fractions are floats. Each class below says which fields it takes.",
+        "winning; `1/120`-style fractions are floats, `256,128` a list of ints (`ppo.actor_hidden=256,128`). "
+        "Each class below says which fields it takes.",
         "",
     ]
     for mod_name, cls_name, what in CLASSES:

@@ -363,9 +363,13 @@ def merged_settings(items, protocol: str, settings: dict | None) -> dict[str, st
 
 
 def parse_field(key: str, text: str, kind: str, field: str = ""):
-    """``text`` as a value of dataclass field type ``kind`` (bool | int | float | str | float | None);
-    ``1/60``-style fractions for floats. ``key`` and ``field`` (``SimCfg.dt``) name it in the error."""
+    """``text`` as a value of dataclass field type ``kind`` (bool | int | float | str | float | None |
+    list[int]); ``1/60``-style fractions for floats, ``256,128`` (or ``[256, 128]``) for a list of ints.
+    ``key`` and ``field`` (``SimCfg.dt``) name it in the error."""
     try:
+        if kind == "list[int]":
+            items = [t.strip() for t in text.strip().strip("[]").split(",")]
+            return [int(t) for t in items if t]
         if kind == "bool":
             if text.lower() not in ("true", "false", "1", "0"):
                 raise ValueError(text)

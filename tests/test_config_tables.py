@@ -78,10 +78,13 @@ def test_every_field_the_page_names_for_the_command_line_is_set_by_env():
             return [value + 1]
         if isinstance(value, float):
             return [value / 2, value * 1.5] if value else [0.5]
+        if isinstance(value, list):  # list[int]: network sizes
+            return [[max(1, v // 2) for v in value]]
         return [value]  # a string with a fixed set of choices: its default, set explicitly
 
     def landed(task: str, path: str, field: str, value):
         text = str(value).lower() if isinstance(value, bool) else str(value)
+        text = ",".join(map(str, value)) if isinstance(value, list) else text
         cfg = BuildCfg(task=task, method="dexmani", prior="p.pt", env=[f"{path}{field}={text}"])
         if path in ("ppo.", "guidance."):
             return getattr(cfg.ppo() if path == "ppo." else cfg.guidance_cfg(), field)
@@ -96,7 +99,8 @@ def test_every_field_the_page_names_for_the_command_line_is_set_by_env():
         cls = getattr(importlib.import_module(module), name)
         task = "rotate" if name == "RotateRewardCfg" else "cap"
         for field in GEN.env_fields(cls):
-            default = next(f for f in dataclasses.fields(cls) if f.name == field).default
+            f = next(f for f in dataclasses.fields(cls) if f.name == field)
+            default = f.default_factory() if f.default is dataclasses.MISSING else f.default
             errors = []
             for value in others(default):
                 try:

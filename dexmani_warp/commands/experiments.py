@@ -35,6 +35,7 @@ from pathlib import Path
 from dexmani_warp.cli import add_device, add_num_envs
 from dexmani_warp.hands.registry import TRANSFER_HANDS
 from dexmani_warp.registry import guided_methods, method_names, task_names, task_spec
+from dexmani_warp.rl.ppo import PRESETS
 from dexmani_warp.runs import QUEUE_FILES
 
 # the queue's files in each run folder (train/run.py leaves them in place when it claims the folder)
@@ -296,8 +297,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     )
     p.add_argument(
         "--preset",
+        choices=tuple(PRESETS),
         default="throughput",
-        help="PPO preset passed to run.py (paper | throughput | cpu) where the protocol fixes none",
+        help="PPO preset passed to run.py where the protocol fixes none (default throughput)",
     )
     add_num_envs(p, None, "per run (default: the preset's)")
     p.add_argument(

@@ -26,6 +26,7 @@ from dexmani_warp.dist_info import DistInfo
 from dexmani_warp.evaluation import QUICK, EvalConfig
 from dexmani_warp.registry import guided_methods, method_names, method_spec, task_names, task_spec
 from dexmani_warp.rl.build import BuildCfg
+from dexmani_warp.rl.ppo import PRESETS
 from dexmani_warp.runs import QUEUE_FILES, OutputError, check_output, check_writable
 
 GUIDANCE_MODES = ("energy", "zero", "shuffled", "greedy-m")  # = dexmani_warp.rl.guidance.MODES
@@ -67,7 +68,7 @@ def _parser(description: str | None = None) -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--preset",
-        choices=("paper", "throughput", "cpu"),
+        choices=tuple(PRESETS),
         default=None,
         help="PPO preset (default: throughput on GPU, cpu without one)",
     )

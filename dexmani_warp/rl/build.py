@@ -31,8 +31,7 @@ class BuildCfg:
     method: str = "ppo"  # a registered method (dexmani_warp.registry.method_names())
     guidance: str = "energy"  # bias mode of the residual methods (energy | zero | shuffled | greedy-m)
     prior: str | None = None  # frozen prior file (None for ppo)
-    preset: str = "cpu"  # rl/ppo.py preset: paper | throughput | cpu
-    ppo_overrides: dict = field(default_factory=dict)  # PPOCfg fields changed from the preset
+    preset: str = "cpu"  # rl/ppo.py preset: paper | throughput | cpu (its fields change by --env ppo.*)
     num_envs: int | None = None  # worlds per process (None = the preset's)
     device: str = "cpu"
     seed: int = 0  # env seed (callers add the rank) and guidance seed
@@ -67,12 +66,11 @@ class BuildCfg:
             self.preset = fixed
 
     def ppo(self) -> PPOCfg:
-        """The preset's PPOCfg with the protocol's ``ppo.*`` settings and --env ppo.* entries, then
-        ``ppo_overrides``."""
+        """The preset's PPOCfg with the protocol's ``ppo.*`` settings and the --env ppo.* entries."""
         from .ppo import ppo_overrides
 
-        _, proto = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
-        return ppo_preset(self.preset, **{**proto, **self.ppo_overrides})
+        _, fields = ppo_overrides(list(self.env), self.protocol, settings=self.protocol_settings)
+        return ppo_preset(self.preset, **fields)
 
     def guidance_cfg(self):
         """GuidanceConfig of the guided methods: --guidance, --seed, then the protocol's and --env
@@ -102,13 +100,17 @@ class BuildCfg:
 
     @staticmethod
     def from_dict(d: dict, **changes) -> BuildCfg:
-        """The BuildCfg of ``to_dict``'s dict, ``changes`` applied. A checkpoint that recorded physics
-        overrides apart (``sim``: FIELD=VALUE strings, applied after its ``env`` entries) gets them as
-        ``sim.*`` entries at the end of ``env``: the same settings in the same order."""
+        """The BuildCfg of ``to_dict``'s dict, ``changes`` applied. A checkpoint that recorded overrides
+        apart from ``env`` (``sim``: SimCfg FIELD=VALUE strings; ``ppo_overrides``: PPOCfg field -> value;
+        both applied after the ``env`` entries) gets them as ``sim.*`` / ``ppo.*`` entries at the end of
+        ``env``: the same settings in the same order."""
         d = {**d, **changes}
-        legacy = list(d.pop("sim", None) or [])
+        legacy = [f"sim.{s}" for s in d.pop("sim", None) or []]
+        for name, value in (d.pop("ppo_overrides", None) or {}).items():
+            text = ",".join(map(str, value)) if isinstance(value, (list, tuple)) else str(value)
+            legacy.append(f"ppo.{name}={text.lower() if isinstance(value, bool) else text}")
         if legacy:
-            d["env"] = [*(d.get("env") or []), *(f"sim.{s}" for s in legacy)]
+            d["env"] = [*(d.get("env") or []), *legacy]
         names = {f.name for f in dataclasses.fields(BuildCfg)}
         return BuildCfg(**{k: v for k, v in d.items() if k in names})
 

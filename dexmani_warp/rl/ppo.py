@@ -117,15 +117,25 @@ PRESETS: dict[str, PPOCfg] = {
 }
 
 
+def check_preset(name: str, where: str = "PPO preset") -> str:
+    """``name`` if it is a preset of ``PRESETS``, else a ValueError naming ``where`` and the presets."""
+    if name not in PRESETS:
+        raise ValueError(f"{where}: expected one of {sorted(PRESETS)}, got {name!r}")
+    return name
+
+
 def ppo_preset(name: str, **overrides) -> PPOCfg:
     """A copy of preset ``name`` (paper | throughput | cpu) with field ``overrides``."""
-    if name not in PRESETS:
-        raise ValueError(f"PPO preset: expected one of {sorted(PRESETS)}, got {name!r}")
+    check_preset(name)
     fields = {f.name for f in dataclasses.fields(PPOCfg)}
     bad = sorted(set(overrides) - fields)
     if bad:
         raise ValueError(f"PPO preset {name!r}: unknown field(s) {bad}")
     return dataclasses.replace(PRESETS[name], **overrides)
+
+
+#: the PPOCfg field types ``--env ppo.FIELD=VALUE`` sets (``list[int]``: ``ppo.actor_hidden=256,128``)
+ENV_TYPES = ("bool", "int", "float", "str", "list[int]")
 
 
 def ppo_overrides(
@@ -146,13 +156,10 @@ def ppo_overrides(
         if name == "num_envs":
             raise ValueError(f"--env {key}={text}: the world count is --num-envs")
         if name == "preset":
-            if text not in PRESETS:
-                raise ValueError(f"--env {key}={text}: expected one of {sorted(PRESETS)}")
-            preset = text
-        elif types.get(name) in ("bool", "int", "float", "str"):
-            out[name] = parse_field(f"--env {key}", text, types[name])
+            preset = check_preset(text, f"--env {key}={text}")
+        elif types.get(name) in ENV_TYPES:
+            out[name] = parse_field(f"--env {key}", text, types[name], f"PPOCfg.{name}")
         else:
-            scalar = [k for k, t in types.items() if t in ("bool", "int", "float", "str") and k != "num_envs"]
-            allowed = ["preset", *scalar]
+            allowed = ["preset", *(k for k, t in types.items() if t in ENV_TYPES and k != "num_envs")]
             raise ValueError(f"--env {key}={text}: unknown PPO setting (ppo.*: {allowed})")
     return preset, out
