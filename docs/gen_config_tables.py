@@ -78,7 +78,6 @@ ENV_PATHS = {
     "PPOCfg": "ppo.",
     "GuidanceConfig": "guidance.",
 }
-SCALARS = ("bool", "int", "float", "str", "float | None")
 UNIT_WORDS = ("m", "rad", "s", "Hz", "N", "kg", "rad/s", "m/s", "pixels", "pixel units", "counts", "frames")
 UNIT = re.compile(r"\[([^\],]*[^\],\d\s.][^\],]*)\]")  # "[rad/s]", "[1/m]"; not "[1024, 1024, 512]", "[5]"
 
@@ -191,10 +190,12 @@ def env_fields(cls) -> list[str]:
         from dexmani_warp.rl.guidance import OVERRIDABLE
 
         return list(OVERRIDABLE)
-    from dexmani_warp.tasks.cfg import COMMAND_FIELDS
+    from dexmani_warp.tasks import cfg
 
-    own = {"TaskCfg": COMMAND_FIELDS, "PPOCfg": ("num_envs",)}.get(cls.__name__, ())
-    kinds = (*SCALARS, "list[int]") if cls.__name__ == "PPOCfg" else SCALARS  # rl.ppo.ENV_TYPES
+    from dexmani_warp.rl import ppo
+
+    own = {"TaskCfg": cfg.COMMAND_FIELDS, "PPOCfg": ("num_envs",)}.get(cls.__name__, ())
+    kinds = ppo.ENV_TYPES if cls.__name__ == "PPOCfg" else cfg.ENV_TYPES
     return [f.name for f in dataclasses.fields(cls) if f.type in kinds and f.name not in own]
 
 

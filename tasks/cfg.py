@@ -340,6 +340,8 @@ PROTOCOLS: dict[str, dict] = {
 #: --num-envs, --device, --seed, --objects-root, --episode-length) or, the split, is chosen per env by the
 #: command (training: seen; the evaluation: seen and unseen)
 COMMAND_FIELDS = ("task", "hand", "num_envs", "device", "seed", "split", "objects_root", "episode_length")
+#: the field types ``--env`` sets in TaskCfg, SimCfg, ObsCfg, ResetCfg and the reward configs
+ENV_TYPES = ("bool", "int", "float", "str", "float | None")
 
 
 def protocol_settings(protocol: str) -> dict:
@@ -409,7 +411,7 @@ def task_overrides(
             types = {f.name: f.type for f in fields(cls)}
         else:
             types = reward_field_types() if grp == "reward" else {}
-        if name not in types or types[name] not in ("bool", "int", "float", "str", "float | None"):
+        if name not in types or types[name] not in ENV_TYPES:
             allowed = [f.name for f in fields(TaskCfg) if f.type in ("bool", "int", "float", "str")]
             raise ValueError(
                 f"--env {key}={text}: unknown field (TaskCfg: {allowed}; reset.*, obs.*, sim.*, reward.*, "
@@ -456,10 +458,10 @@ def apply_reward_fields(cfg: TaskCfg, values: dict) -> TaskCfg:
     return replace(cfg, reward=replace(cfg.reward, **values))
 
 
-def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), flag: str = "--env sim.") -> SimCfg:
+def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = ()) -> SimCfg:
     """``SimCfg`` with ``field=value`` overrides (``dt=1/120``, ``iterations=20``: the ``sim.*`` entries of
-    ``--env`` without their prefix, ``cli.sim_fields``, or a benchmark's override sets); ``flag`` is how the
-    command line spells them, for the error that names a bad one."""
+    ``--env`` without their prefix, ``cli.sim_fields``, or a benchmark's override sets); the error that names
+    a bad one spells it as ``--env sim.FIELD=VALUE``."""
     from dataclasses import fields
 
     types = {f.name: f.type for f in fields(SimCfg)}
@@ -467,6 +469,6 @@ def sim_cfg_from_strings(items: list[str] | tuple[str, ...] = (), flag: str = "-
     for item in items:
         key, sep, text = item.partition("=")
         if not sep or key not in types:
-            raise ValueError(f"{flag}{item}: expected FIELD=VALUE with FIELD one of {sorted(types)}")
-        kw[key] = parse_field(f"{flag}{key}", text, types[key], f"SimCfg.{key}")
+            raise ValueError(f"--env sim.{item}: expected FIELD=VALUE with FIELD one of {sorted(types)}")
+        kw[key] = parse_field(f"--env sim.{key}", text, types[key], f"SimCfg.{key}")
     return SimCfg(**kw)

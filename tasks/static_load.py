@@ -130,7 +130,9 @@ def main(argv=None) -> None:
     p.add_argument("--hand", default="leap")
     p.add_argument("--slot", type=int, default=1, help="finger slot (0 thumb .. 4 little)")
     p.add_argument("--masses", type=float, nargs="+", default=[0.001, 0.005, 0.02, 0.1], help="kg")
-    p.add_argument("--dt", type=float, default=SimCfg().dt)
+    p.add_argument(
+        "--dt", type=float, default=None, help="physics step [s] (default: --env sim.dt, else SimCfg's)"
+    )
     p.add_argument("--settle", type=float, default=0.6, help="seconds simulated (mean over the last 0.1)")
     add_env_overrides(p, SIM_PATHS, "sim.iterations=10")
     p.add_argument(
@@ -140,10 +142,11 @@ def main(argv=None) -> None:
     a = p.parse_args(argv)
     a.sim = sim_fields(a.env)
     wp.config.quiet = True
-    sim = sim_cfg_from_strings([*a.sim, f"dt={a.dt!r}"])
+    dt = [f"dt={a.dt!r}"] if a.dt is not None else []  # --dt, when given, over --env sim.dt
+    sim = sim_cfg_from_strings([*a.sim, *dt])
     print(
-        f"hand={a.hand} slot={a.slot} dt={a.dt:.6f} settle={a.settle:g} s sim={a.sim} armature={a.armature} "
-        f"device={a.device}"
+        f"hand={a.hand} slot={a.slot} dt={sim.dt:.6f} settle={a.settle:g} s sim={a.sim} "
+        f"armature={a.armature} device={a.device}"
     )
     print("mass [kg]  expected m·g [N]  measured [N]  std [N]  rel. error")
     for m in a.masses:
